@@ -1,0 +1,167 @@
+"""The communication-model contract, the neighbour graph and the one registry of models.
+
+A communication model maps a :class:`Scene` (the nodes' positions and headings, the agents
+among them, the occluding disks) to the neighbour sets N_i of every agent, written into a
+:class:`Graph` (a batch of CSR adjacency rows). Built-in models run compiled kernels over the
+whole batch; a user model may be plain numpy, as long as it fills the graph (see
+``docs`` in the README, "Adding a communication model").
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass
+from typing import Callable, ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+
+from swarmcomm.config import ConfigError
+
+__all__ = ["Scene", "CommParams", "Graph", "CommModel", "register", "get_model", "names"]
+
+
+@dataclass(frozen=True)
+class CommParams:
+    """Resolved model parameters (px and rad), see :class:`swarmcomm.config.CommConfig`."""
+
+    d_met: float
+    n_top: int
+    d_vis: float
+    phi: float
+    body_radius: float
+
+
+@dataclass
+class Scene:
+    """What a communication model sees, for a batch of B trials.
+
+    Attributes
+    ----------
+    pos : ndarray [B, M, 2] float64, px
+        Node positions: the ``n_agents`` agents first, then perceivable non-member bodies.
+    head : ndarray [B, M] float64, rad
+        Node headings (the agents' are read).
+    n_agents : int
+        Number of agents (rows of the graph).
+    occ : ndarray [B, K, 3] float64
+        Extra occluding disks (x, y, radius, px): obstacles and bodies that block sight but
+        cannot be perceived (the predator).
+    """
+
+    pos: np.ndarray
+    head: np.ndarray
+    n_agents: int
+    occ: np.ndarray
+
+
+class Graph:
+    """A batch of directed neighbour graphs in CSR form, reused from one iteration to the next.
+
+    ``indptr[b, i] : indptr[b, i + 1]`` slices ``indices[b]`` to give N_i of agent i in trial b
+    (node indices; values >= ``n_agents`` are non-member bodies such as the leader).
+    """
+
+    def __init__(self, batch: int, n_agents: int, n_nodes: int, cap: int | None = None):
+        self.n_agents = n_agents
+        self.n_nodes = n_nodes
+        self.indptr = np.zeros((batch, n_agents + 1), np.int64)
+        self.indices = np.zeros((batch, cap or max(16, 8 * n_agents)), np.int32)
+        self.nnz = np.zeros(batch, np.int64)
+
+    @property
+    def batch(self) -> int:
+        return self.indptr.shape[0]
+
+    def fill(self, kernel: Callable[..., None], *args) -> None:
+        """Run ``kernel(*args, indptr, indices, nnz)``, growing the index buffer until it fits."""
+        while True:
+            kernel(*args, self.indptr, self.indices, self.nnz)
+            need = int(self.nnz.max()) if self.nnz.size else 0
+            if need <= self.indices.shape[1]:
+                return
+            self.indices = np.zeros((self.batch, 2 * need), np.int32)
+
+    def set_rows(self, b: int, rows: list[np.ndarray]) -> None:
+        """Set trial b's rows from a list of index arrays (for models written in numpy)."""
+        counts = np.fromiter((len(r) for r in rows), np.int64, len(rows))
+        total = int(counts.sum())
+        if total > self.indices.shape[1]:
+            grown = np.zeros((self.batch, 2 * total), np.int32)
+            grown[:, : self.indices.shape[1]] = self.indices
+            self.indices = grown
+        self.indptr[b, 0] = 0
+        np.cumsum(counts, out=self.indptr[b, 1:])
+        if total:
+            self.indices[b, :total] = np.concatenate(rows)
+        self.nnz[b] = total
+
+    def to_sparse(self, b: int = 0) -> sp.csr_array:
+        """Trial b's adjacency as a boolean ``csr_array`` of shape (n_agents, n_nodes)."""
+        nnz = int(self.indptr[b, -1])
+        data = np.ones(nnz, bool)
+        return sp.csr_array((data, self.indices[b, :nnz].astype(np.int64), self.indptr[b].copy()),
+                            shape=(self.n_agents, self.n_nodes))
+
+    def to_dense(self, b: int = 0) -> np.ndarray:
+        return self.to_sparse(b).toarray()
+
+
+class CommModel:
+    """Base class of communication models.
+
+    Required
+    --------
+    name : str
+        Registry name (``--model NAME``).
+    params : tuple of str
+        The configuration fields the model reads (documentation and CLI help).
+    compute(scene, params, graph)
+        Fill ``graph`` with N_i for every agent of every trial of ``scene``.
+    """
+
+    name: ClassVar[str] = ""
+    params: ClassVar[tuple[str, ...]] = ()
+
+    def compute(self, scene: Scene, params: CommParams, graph: Graph) -> None:
+        raise NotImplementedError
+
+
+_REGISTRY: dict[str, CommModel] = {}
+
+
+def register(cls: type[CommModel]) -> type[CommModel]:
+    """Class decorator: add a model to the registry under ``cls.name``."""
+    if not cls.name:
+        raise ValueError(f"{cls.__name__} has no name")
+    if cls.name in _REGISTRY and type(_REGISTRY[cls.name]) is not cls:
+        raise ValueError(f"communication model {cls.name!r} is already registered")
+    _REGISTRY[cls.name] = cls()
+    return cls
+
+
+def _load_builtins() -> None:
+    import swarmcomm.comm as pkg
+
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name != "base":
+            importlib.import_module(f"swarmcomm.comm.{info.name}")
+
+
+def get_model(name: str) -> CommModel:
+    """The registered model called ``name``; :class:`ConfigError` if there is none."""
+    if not _REGISTRY:
+        _load_builtins()
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ConfigError(f"unknown communication model {name!r} (known: {', '.join(names())})",
+                          field="model") from None
+
+
+def names() -> list[str]:
+    """Names of every registered communication model."""
+    if not _REGISTRY:
+        _load_builtins()
+    return sorted(_REGISTRY)

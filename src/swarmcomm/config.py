@@ -1,0 +1,261 @@
+"""Configuration models: every parameter, its unit, its default and the source of that default.
+
+Every numeric default of the system lives here (task factors live beside their task, in the
+task's ``Params`` model). All models are frozen and reject unknown keys. Parameters are
+addressed by a *flat* name (``N``, ``r_r``, ``n_top``, ``N_o`` ...), the same in Python, on the
+command line (``--r-r``) and in campaign files; :func:`make_config` builds a validated
+:class:`TrialConfig` from such flat overrides.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+__all__ = [
+    "ArenaConfig",
+    "SwarmConfig",
+    "ZoneConfig",
+    "CommConfig",
+    "RunConfig",
+    "TrialConfig",
+    "ConfigError",
+    "make_config",
+    "flat_fields",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the field."""
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.field = field
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class ArenaConfig(_Frozen):
+    """The rectangular arena (origin at a corner, walls on all four sides)."""
+
+    width: float = Field(1000.0, gt=0, description="arena width, px (SPEC 1: 1000 x 1000 px)")
+    height: float = Field(1000.0, gt=0, description="arena height, px (SPEC 1)")
+    obstacle_radius: float = Field(30.0, gt=0, description="radius of circular obstacles, px (SPEC 1)")
+    wall_margin: float | None = Field(
+        None, gt=0, description="distance from a wall or obstacle surface at which the environment "
+        "force acts, px; None means r_r (SPEC 3)")
+    w_obstacle: float = Field(1.0, ge=0, description="weight of the push away from an obstacle "
+                              "centre, in units of the swarming force (SPEC 3: simple on purpose)")
+
+
+class SwarmConfig(_Frozen):
+    """The agents: size, speed and heading noise."""
+
+    N: int = Field(100, ge=1, description="number of agents (SPEC 6: middle level of {50, 100, 200})")
+    body_radius: float = Field(3.0, gt=0, description="agent body radius, px (SPEC 1)")
+    speed: float = Field(2.0, gt=0, description="constant speed, px per iteration (SPEC 1)")
+    noise_sigma: float = Field(0.05, ge=0, description="SD of the Gaussian angular noise, rad (SPEC 1)")
+    max_turn: float = Field(0.15, gt=0, le=math.pi, description="maximum turn per iteration, rad (SPEC 1)")
+    start_spacing: float | None = Field(
+        None, gt=0, description="start disk area per agent is start_spacing**2, px; None means r_r, "
+        "so a new swarm starts inside its members' attraction zones")
+
+
+class ZoneConfig(_Frozen):
+    """Repulsion-orientation-attraction zones and their weights (SPEC 3)."""
+
+    r_r: float = Field(10.0, gt=0, description="repulsion radius, px (SPEC 6: level of {10, 20})")
+    r_o: float = Field(20.0, gt=0, description="orientation radius, px (SPEC 6: 2.0 x r_r)")
+    r_a: float = Field(40.0, gt=0, description="attraction radius, px (SPEC 6: 2.0 x r_o)")
+    w_r: float = Field(1.0, ge=0, description="repulsion weight (SPEC 3: 1)")
+    w_o: float = Field(1.0, ge=0, description="orientation weight (SPEC 3: 1)")
+    w_a: float = Field(1.0, ge=0, description="attraction weight (SPEC 3: 1)")
+    swarming: Literal["additive", "priority"] = Field(
+        "additive", description="additive form of the study, or Couzin-2002 priority form "
+        "(repulsion alone when any neighbour is in the repulsion zone)")
+
+
+class CommConfig(_Frozen):
+    """The communication model and its parameters (SPEC 2)."""
+
+    model: str = Field("metric", description="communication model name (see swarmcomm.comm.names())")
+    d_met: float | None = Field(None, gt=0, description="metric range, px; None means r_a (SPEC 2)")
+    n_top: int = Field(7, ge=1, description="topological neighbour count (SPEC 2: reported at 7)")
+    d_vis: float | None = Field(None, gt=0, description="visual range, px; None means half the "
+                                "arena diagonal (SPEC 2)")
+    phi: float = Field(2 * math.pi / 3, ge=0, le=math.pi, description="half-angle of the field of "
+                       "view, rad: j is seen when the angle between h_i and p_j - p_i is at most "
+                       "phi (SPEC 2: 2 pi / 3)")
+    p_drop: float = Field(0.0, ge=0, le=1, description="probability that a link is dropped, "
+                          "independently per link and iteration (SPEC 2: 0)")
+
+
+class RunConfig(_Frozen):
+    """Trial length and recording."""
+
+    steps: int | None = Field(None, ge=1, description="iterations; None means the task's default "
+                              "(the study's trial length)")
+    metric_stride: int = Field(1, ge=1, description="graph metrics every this many iterations "
+                               "(SPEC 5: default 1)")
+
+
+SECTIONS: dict[str, type[_Frozen]] = {
+    "arena": ArenaConfig,
+    "swarm": SwarmConfig,
+    "zones": ZoneConfig,
+    "comm": CommConfig,
+    "run": RunConfig,
+}
+
+
+def _section_of() -> dict[str, str]:
+    index: dict[str, str] = {}
+    for section, model in SECTIONS.items():
+        for name in model.model_fields:
+            assert name not in index, f"duplicate flat name {name}"
+            index[name] = section
+    return index
+
+
+_SECTION_OF = _section_of()
+
+
+class TrialConfig(_Frozen):
+    """The full, validated configuration of one trial (without its seed).
+
+    ``params`` is the task's own ``Params`` model (see :mod:`swarmcomm.tasks`).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+    task: str = "flock"
+    arena: ArenaConfig = ArenaConfig()
+    swarm: SwarmConfig = SwarmConfig()
+    zones: ZoneConfig = ZoneConfig()
+    comm: CommConfig = CommConfig()
+    run: RunConfig = RunConfig()
+    params: BaseModel
+
+    @model_validator(mode="after")
+    def _check(self) -> TrialConfig:
+        z, s, a = self.zones, self.swarm, self.arena
+        if not z.r_r < z.r_o:
+            raise ValueError(f"r_o must be greater than r_r (r_r={z.r_r}, r_o={z.r_o})")
+        if not z.r_o < z.r_a:
+            raise ValueError(f"r_a must be greater than r_o (r_o={z.r_o}, r_a={z.r_a})")
+        if not s.body_radius < z.r_r / 2:
+            raise ValueError(f"body_radius must be below r_r / 2 (body_radius={s.body_radius}, "
+                             f"r_r={z.r_r})")
+        radius = self.start_radius
+        if 2 * radius > min(a.width, a.height):
+            raise ValueError(f"N={s.N} agents do not fit in the arena: the start disk needs a "
+                             f"diameter of {2 * radius:.0f} px")
+        n_obs = getattr(self.params, "N_o", 0)
+        if n_obs:
+            # Random sequential placement jams near 50 % coverage; keep well below it.
+            covered = n_obs * math.pi * (a.obstacle_radius + 2 * s.body_radius) ** 2
+            if covered > 0.3 * a.width * a.height:
+                raise ValueError(f"N_o={n_obs} obstacles of radius {a.obstacle_radius} cannot fit: "
+                                 "they would cover more than 30% of the arena")
+        return self
+
+    # Derived values (one place for every "None means ..." rule).
+    @property
+    def steps(self) -> int:
+        from swarmcomm.tasks import get_task
+
+        return self.run.steps if self.run.steps is not None else get_task(self.task).default_steps
+
+    @property
+    def d_met(self) -> float:
+        return self.comm.d_met if self.comm.d_met is not None else self.zones.r_a
+
+    @property
+    def d_vis(self) -> float:
+        return self.comm.d_vis if self.comm.d_vis is not None else 0.5 * math.hypot(
+            self.arena.width, self.arena.height)
+
+    @property
+    def wall_margin(self) -> float:
+        return self.arena.wall_margin if self.arena.wall_margin is not None else self.zones.r_r
+
+    @property
+    def start_radius(self) -> float:
+        spacing = self.swarm.start_spacing if self.swarm.start_spacing is not None else self.zones.r_r
+        return max(spacing * math.sqrt(self.swarm.N / math.pi), 2 * self.swarm.body_radius)
+
+    def flat(self) -> dict[str, Any]:
+        """Every parameter under its flat name (sections, then the task's factors)."""
+        out: dict[str, Any] = {"task": self.task}
+        for section in SECTIONS:
+            out.update(getattr(self, section).model_dump())
+        out.update(self.params.model_dump())
+        return out
+
+
+def flat_fields(task: str | None = None) -> dict[str, Any]:
+    """Flat name -> pydantic FieldInfo of every settable parameter (for the CLI and campaigns)."""
+    fields: dict[str, Any] = {}
+    for model in SECTIONS.values():
+        fields.update(model.model_fields)
+    if task is not None:
+        from swarmcomm.tasks import get_task
+
+        fields.update(get_task(task).Params.model_fields)
+    return fields
+
+
+def _describe(err: ValidationError) -> str:
+    first = err.errors()[0]
+    loc = [str(p) for p in first.get("loc", ()) if not str(p).isdigit()]
+    name = loc[-1] if loc else None
+    msg = first.get("msg", str(err)).removeprefix("Value error, ")
+    if name and name not in SECTIONS and name != "params":
+        return name, f"invalid value for '{name}': {msg} (got {first.get('input')!r})"
+    return None, msg
+
+
+def make_config(task: str = "flock", base: TrialConfig | None = None, **overrides: Any) -> TrialConfig:
+    """Build a validated :class:`TrialConfig` from flat parameter names.
+
+    Parameters
+    ----------
+    task
+        Registered task name (``swarmcomm.tasks.names()``).
+    base
+        Configuration to start from; defaults everywhere when None.
+    **overrides
+        Flat parameter names (``N=200, r_r=20, model="visual", N_o=6``), validated: an unknown
+        name or a bad value raises :class:`ConfigError` naming it.
+    """
+    from swarmcomm.comm import get_model
+    from swarmcomm.tasks import get_task
+
+    spec = get_task(task)  # raises ConfigError for an unknown task
+    if base is not None and base.task != task:
+        base = None
+    sections: dict[str, dict[str, Any]] = {
+        s: (getattr(base, s).model_dump() if base is not None else {}) for s in SECTIONS}
+    params: dict[str, Any] = base.params.model_dump() if base is not None else {}
+    for name, value in overrides.items():
+        if name in _SECTION_OF:
+            sections[_SECTION_OF[name]][name] = value
+        elif name in spec.Params.model_fields:
+            params[name] = value
+        else:
+            known = sorted(set(_SECTION_OF) | set(spec.Params.model_fields))
+            raise ConfigError(f"unknown parameter '{name}' for task '{task}' "
+                              f"(known: {', '.join(known)})", field=name)
+    try:
+        built = {s: SECTIONS[s](**v) for s, v in sections.items()}
+        p = spec.Params(**params)
+        cfg = TrialConfig(task=task, params=p, **built)
+    except ValidationError as err:
+        field, msg = _describe(err)
+        raise ConfigError(msg, field=field) from None
+    get_model(cfg.comm.model)  # raises ConfigError for an unknown model
+    return cfg

@@ -1,0 +1,265 @@
+"""One batch of trials: the step loop.
+
+:func:`simulate_batch` runs B trials of one configuration (different seeds) together: every
+array is ``[B, N, ...]`` and every compiled kernel loops over the batch, so per-call overheads
+are paid once per iteration for the whole batch. A trial's numbers depend only on its
+configuration and seed, never on the batch it ran in (tests prove it).
+
+Order of one iteration t (all from the state at t, synchronous):
+
+1. neighbour graph N_i(t) from the communication model, then link faults;
+2. graph metrics of the iteration (every ``metric_stride`` iterations);
+3. task events (discovery, information spread, stickiness ...);
+4. task force, swarming, environment, noise, turn limit, motion -> state at t + 1;
+5. motion of task entities (predator, leader).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial.distance import pdist
+
+from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
+from swarmcomm.config import TrialConfig, make_config
+from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
+from swarmcomm.kernels.graph import graph_metrics_batch
+from swarmcomm.kernels.neighbors import drop_links
+from swarmcomm.kernels.rng import trial_generator, trial_key
+from swarmcomm.tasks.base import get_task
+
+__all__ = ["TrialResult", "Frame", "simulate", "simulate_batch", "seed_sequence"]
+
+#: Per-iteration graph series recorded for every task (averaged into the metric of that name).
+SERIES = ("NCC", "SCC", "I", "DEG", "POL")
+
+
+@dataclass
+class Frame:
+    """A recorded iteration of one trial (for rendering)."""
+
+    t: int
+    pos: np.ndarray  # [N, 2]
+    head: np.ndarray  # [N]
+    edges: np.ndarray  # [E, 2] (i, j): j in N_i
+    bodies: np.ndarray | None  # [E, 2] non-member node positions
+    occluders: np.ndarray  # [K, 3]
+    task: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class TrialResult:
+    """The outcome of one trial.
+
+    Attributes
+    ----------
+    metrics : dict of str to float
+        Every metric recorded for the task (SPEC section 5 names, plus POL, DEG).
+    series : dict of str to ndarray [T]
+        Per-iteration graph metrics (NCC, SCC, I, DEG, POL), T = ceil(steps / stride).
+    pos : ndarray [N, 2], head : ndarray [N]
+        Final state.
+    frames : list of Frame
+        Recorded iterations (empty unless ``record`` was given).
+    """
+
+    task: str
+    model: str
+    seed: Any
+    config: TrialConfig
+    metrics: dict[str, float]
+    series: dict[str, np.ndarray]
+    pos: np.ndarray
+    head: np.ndarray
+    wall_time: float
+    frames: list[Frame] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: task, model, seed, metrics and the per-iteration series."""
+        return {
+            "task": self.task,
+            "model": self.model,
+            "seed": self.seed if isinstance(self.seed, int) else str(self.seed),
+            "steps": self.config.steps,
+            "N": self.config.swarm.N,
+            "wall_time": self.wall_time,
+            **{k: _json_float(v) for k, v in self.metrics.items()},
+            "series": {k: [_json_float(x) for x in v] for k, v in self.series.items()},
+        }
+
+
+def _json_float(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
+    """A trial's SeedSequence (an int seed is its entropy)."""
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    return np.random.SeedSequence(int(seed))
+
+
+def comm_params(cfg: TrialConfig) -> CommParams:
+    return CommParams(d_met=cfg.d_met, n_top=cfg.comm.n_top, d_vis=cfg.d_vis, phi=cfg.comm.phi,
+                      body_radius=cfg.swarm.body_radius)
+
+
+def mean_pairwise_distance(pos: np.ndarray) -> np.ndarray:
+    """Mean distance over all agent pairs, per trial: [B, N, 2] -> [B] (0 when N < 2)."""
+    if pos.shape[1] < 2:
+        return np.zeros(pos.shape[0])
+    return np.array([pdist(p).mean() for p in pos])
+
+
+def simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequence], *,
+                   record: Sequence[int] | None = None) -> list[TrialResult]:
+    """Run B trials of one configuration, one per seed, stepping them together.
+
+    Parameters
+    ----------
+    cfg
+        The validated configuration (see :func:`swarmcomm.config.make_config`).
+    seeds
+        One seed per trial: an int or a ``numpy.random.SeedSequence``.
+    record
+        Iterations to record as :class:`Frame` (for rendering); ``steps`` records the final
+        state.
+
+    Returns
+    -------
+    list of TrialResult, in the order of ``seeds``.
+    """
+    start = time.perf_counter()
+    task = get_task(cfg.task)
+    model = get_model(cfg.comm.model)
+    seqs = [seed_sequence(s) for s in seeds]
+    gens = [trial_generator(s) for s in seqs]
+    keys = np.array([trial_key(s) for s in seqs], np.uint64)
+    ts = task.init(cfg, gens)
+    pos = np.ascontiguousarray(ts.pos, np.float64)
+    head = np.ascontiguousarray(ts.head, np.float64)
+    n_b, n = head.shape
+    out_pos = np.empty_like(pos)
+    out_head = np.empty_like(head)
+    bodies = task.bodies(ts)
+    n_extra = 0 if bodies is None else bodies[0].shape[1]
+    nodes_pos = np.empty((n_b, n + n_extra, 2))
+    nodes_head = np.zeros((n_b, n + n_extra))
+    graph = Graph(n_b, n, n + n_extra)
+    params = comm_params(cfg)
+    steps = cfg.steps
+    stride = cfg.run.metric_stride
+    z, a, s = cfg.zones, cfg.arena, cfg.swarm
+    form = PRIORITY if z.swarming == "priority" else ADDITIVE
+    margin = cfg.wall_margin
+    zero_force = np.zeros((n_b, n, 2))
+    gm = np.zeros((n_b, 4))
+    n_rec = -(-steps // stride)
+    series = {k: np.zeros((n_b, n_rec)) for k in SERIES}
+    recorded: set[int] = set(record or ())
+    frames: list[list[Frame]] = [[] for _ in range(n_b)]
+    d_first = mean_pairwise_distance(pos)
+
+    def snapshot(t: int) -> None:
+        occ = task.occluders(ts)
+        for b in range(n_b):
+            lo, hi = graph.indptr[b, 0], graph.indptr[b, -1]
+            rows = np.repeat(np.arange(n), np.diff(graph.indptr[b]))
+            edges = np.column_stack([rows, graph.indices[b, lo:hi]])
+            frames[b].append(Frame(
+                t=t, pos=pos[b].copy(), head=head[b].copy(), edges=edges,
+                bodies=None if bodies is None else nodes_pos[b, n:].copy(),
+                occluders=occ[b].copy(), task=task.snapshot(ts, b)))
+
+    for t in range(steps + 1):
+        if t == steps and t not in recorded:
+            break
+        nodes_pos[:, :n] = pos
+        nodes_head[:, :n] = head
+        if n_extra:
+            bodies = task.bodies(ts)
+            nodes_pos[:, n:] = bodies[0]
+            nodes_head[:, n:] = bodies[1]
+        scene = Scene(pos=nodes_pos, head=nodes_head, n_agents=n,
+                      occ=np.ascontiguousarray(task.occluders(ts), np.float64))
+        model.compute(scene, params, graph)
+        if cfg.comm.p_drop > 0:
+            drop_links(graph.indptr, graph.indices, keys, t, cfg.comm.p_drop)
+        if t == steps:  # the final state, computed only to be recorded
+            snapshot(t)
+            break
+        if t % stride == 0:
+            r = t // stride
+            graph_metrics_batch(graph.indptr, graph.indices, n, gm)
+            series["NCC"][:, r] = gm[:, 0]
+            series["SCC"][:, r] = gm[:, 1]
+            series["I"][:, r] = gm[:, 2] * 100.0
+            series["DEG"][:, r] = gm[:, 3]
+            series["POL"][:, r] = np.hypot(np.cos(head).mean(1), np.sin(head).mean(1))
+        if t in recorded:
+            snapshot(t)
+        task.observe(ts, t, pos, head, graph)
+        f = task.force(ts, pos, head, graph)
+        advance_batch(pos, head, graph.indptr, graph.indices, zero_force if f is None else f,
+                      ts.obstacles, keys, t, a.width, a.height, s.body_radius, s.speed,
+                      s.noise_sigma, s.max_turn, margin, a.w_obstacle, z.r_r, z.r_o, z.r_a,
+                      z.w_r, z.w_o, z.w_a, form, out_pos, out_head)
+        pos, out_pos = out_pos, pos
+        head, out_head = out_head, head
+        task.move(ts, t)
+
+    d_last = mean_pairwise_distance(pos)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dispersion = np.where(d_first > 0, 100.0 * (d_last - d_first) / d_first, 0.0)
+    common = {k: series[k].mean(1) for k in SERIES}
+    common["D"] = dispersion
+    common.update(task.finish(ts, pos, head))
+    wall = (time.perf_counter() - start) / n_b
+    return [
+        TrialResult(task=cfg.task, model=cfg.comm.model, seed=seeds[b], config=cfg,
+                    metrics={k: float(v[b]) for k, v in common.items()},
+                    series={k: v[b].copy() for k, v in series.items()},
+                    pos=pos[b].copy(), head=head[b].copy(), wall_time=wall, frames=frames[b])
+        for b in range(n_b)
+    ]
+
+
+def simulate(task: str = "flock", *, model: str = "metric", seed: int = 0,
+             config: TrialConfig | None = None, record: Sequence[int] | None = None,
+             **factors: Any) -> TrialResult:
+    """Run one trial of a task and return every metric.
+
+    Parameters
+    ----------
+    task
+        Registered task (``swarmcomm.tasks.names()``): targets, goal, rally, disperse, avoid,
+        follow or flock.
+    model
+        Registered communication model (``swarmcomm.comm.names()``).
+    seed
+        The trial's seed (its SeedSequence entropy).
+    config
+        A configuration to start from (its task must match), else the defaults.
+    record
+        Iterations to keep as frames for rendering.
+    **factors
+        Any configuration parameter or task factor by its flat name (``N=200, r_r=20,
+        n_top=5, N_o=6, steps=300``); unknown names raise ``ConfigError``.
+
+    Examples
+    --------
+    >>> import swarmcomm
+    >>> r = swarmcomm.simulate("flock", model="topological", seed=1, N=20, steps=50)
+    >>> sorted(r.metrics)[:3]
+    ['D', 'DEG', 'I']
+    """
+    cfg = make_config(task, base=config, model=model, **factors)
+    return simulate_batch(cfg, [seed], record=record)[0]

@@ -1,0 +1,178 @@
+"""The task contract and the one registry of tasks.
+
+A task is one file with a subclass of :class:`Task` decorated with :func:`register`. The
+simulation loop (:mod:`swarmcomm.simulate`) calls its hooks once per iteration for a whole batch
+of trials; every hook works on arrays ``[B, ...]``, never on single agents.
+
+Required
+--------
+name, Params, default_steps
+    Registry name, the pydantic model of the task's factors, the study's trial length.
+init(cfg, gens) -> TaskState
+    Initial conditions of each trial from its numpy Generator: agents' positions and headings,
+    obstacles and task entities.
+
+Optional (defaults do nothing)
+------------------------------
+bodies(ts) -> (pos [B, E, 2], head [B, E]) or None
+    Perceivable bodies that are not swarm members (the leader): nodes of the graph after the
+    agents, occluders for the visual model.
+occluders(ts) -> [B, K, 3]
+    Disks that block sight but are not perceived (obstacles, predator). Default: obstacles.
+observe(ts, t, pos, head, graph)
+    Events and per-iteration bookkeeping at iteration t (discovery, information spread,
+    stickiness), from the state and the neighbour graph of iteration t.
+force(ts, pos, head, graph) -> [B, N, 2] or None
+    Task force of iteration t, in units of the unit swarming direction.
+move(ts, t)
+    Motion of task entities (predator, leader) from t to t + 1.
+finish(ts, pos, head) -> dict[str, ndarray [B]]
+    Task metrics at the end of the trial (see :mod:`swarmcomm.metrics.task`).
+snapshot(ts, b) -> dict
+    Task entities of trial b for rendering.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+import pkgutil
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+from swarmcomm.comm.base import Graph
+from swarmcomm.config import ConfigError, TrialConfig
+from swarmcomm.world import place_disks, place_in_disk
+
+__all__ = ["Task", "TaskState", "NoParams", "register", "get_task", "names", "start_swarm"]
+
+
+class NoParams(BaseModel):
+    """A task without factors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass
+class TaskState:
+    """Per-batch arrays of a task. Tasks subclass it to add their own fields.
+
+    Attributes
+    ----------
+    pos : [B, N, 2] px, head : [B, N] rad
+        Initial state of the agents.
+    obstacles : [B, K, 3]
+        Obstacle disks (x, y, radius).
+    """
+
+    pos: np.ndarray
+    head: np.ndarray
+    obstacles: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+
+class Task:
+    """Base class of tasks (see the module docstring for the hooks)."""
+
+    name: ClassVar[str] = ""
+    Params: ClassVar[type[BaseModel]] = NoParams
+    default_steps: ClassVar[int] = 1000
+    primary: ClassVar[str | None] = None  # the task's primary metric (higher is better)
+    description: ClassVar[str] = ""
+
+    def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
+        raise NotImplementedError
+
+    def bodies(self, ts: TaskState) -> tuple[np.ndarray, np.ndarray] | None:
+        return None
+
+    def occluders(self, ts: TaskState) -> np.ndarray:
+        return ts.obstacles
+
+    def observe(self, ts: TaskState, t: int, pos: np.ndarray, head: np.ndarray,
+                graph: Graph) -> None:
+        return None
+
+    def force(self, ts: TaskState, pos: np.ndarray, head: np.ndarray,
+              graph: Graph) -> np.ndarray | None:
+        return None
+
+    def move(self, ts: TaskState, t: int) -> None:
+        return None
+
+    def finish(self, ts: TaskState, pos: np.ndarray, head: np.ndarray) -> dict[str, np.ndarray]:
+        return {}
+
+    def snapshot(self, ts: TaskState, b: int) -> dict[str, np.ndarray]:
+        """Task entities of trial b for rendering (targets, goal, informed, predator, leader)."""
+        return {}
+
+
+_REGISTRY: dict[str, Task] = {}
+
+
+def register(cls: type[Task]) -> type[Task]:
+    """Class decorator: add a task to the registry under ``cls.name``."""
+    if not cls.name:
+        raise ValueError(f"{cls.__name__} has no name")
+    if cls.name in _REGISTRY and type(_REGISTRY[cls.name]) is not cls:
+        raise ValueError(f"task {cls.name!r} is already registered")
+    _REGISTRY[cls.name] = cls()
+    return cls
+
+
+def _load_builtins() -> None:
+    import swarmcomm.tasks as pkg
+
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name != "base":
+            importlib.import_module(f"swarmcomm.tasks.{info.name}")
+
+
+def get_task(name: str) -> Task:
+    """The registered task called ``name``; :class:`ConfigError` if there is none."""
+    if not _REGISTRY:
+        _load_builtins()
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ConfigError(f"unknown task {name!r} (known: {', '.join(names())})",
+                          field="task") from None
+
+
+def names() -> list[str]:
+    """Names of every registered task."""
+    if not _REGISTRY:
+        _load_builtins()
+    return sorted(_REGISTRY)
+
+
+# ----------------------------------------------------------------------------- helpers
+def random_headings(gen: np.random.Generator, n: int) -> np.ndarray:
+    return gen.uniform(-math.pi, math.pi, n)
+
+
+def start_swarm(cfg: TrialConfig, gen: np.random.Generator, center: tuple[float, float],
+                keep: np.ndarray, n: int | None = None, radius: float | None = None) -> np.ndarray:
+    """Agent positions [n, 2] in the start disk (sized for the swarm) around ``center``."""
+    n = cfg.swarm.N if n is None else n
+    radius = cfg.start_radius if radius is None else radius
+    return place_in_disk(gen, n, center, radius, cfg.swarm.body_radius, keep)
+
+
+def obstacles_for(cfg: TrialConfig, gen: np.random.Generator, n_o: int,
+                  keep: np.ndarray) -> np.ndarray:
+    """``n_o`` obstacles clear of ``keep`` disks and of the walls (so projection stays inside)."""
+    a, s = cfg.arena, cfg.swarm
+    return place_disks(gen, n_o, a.obstacle_radius, a.width, a.height, keep,
+                       gap=4 * s.body_radius, wall_gap=cfg.wall_margin + 4 * s.body_radius)
+
+
+def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
+    """Stack per-trial arrays into one [B, ...] float64 array (``width`` columns when empty)."""
+    if not rows or rows[0].size == 0:
+        return np.zeros((len(rows), 0, width))
+    return np.ascontiguousarray(np.stack(rows), np.float64)
