@@ -176,3 +176,27 @@ def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
     if not rows or rows[0].size == 0:
         return np.zeros((len(rows), 0, width))
     return np.ascontiguousarray(np.stack(rows), np.float64)
+
+
+def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | None = None,
+         away: bool = False) -> np.ndarray:
+    """Force of ``weight`` toward (or ``away`` from) a point for the agents in ``mask``.
+
+    pos [B, N, 2]; point [B, 2] or [B, N, 2]; mask [B, N] bool or None (all) -> [B, N, 2].
+    Agents exactly at the point feel nothing (no NaN).
+    """
+    target = point[:, None, :] if point.ndim == 2 else point
+    v = (pos - target) if away else (target - pos)
+    norm = np.hypot(v[..., 0], v[..., 1])[..., None]
+    f = np.divide(v, norm, out=np.zeros_like(v), where=norm > 0) * weight
+    if mask is not None:
+        f *= mask[..., None]
+    return f
+
+
+def inform_fraction(gen: np.random.Generator, n: int, fraction: float) -> np.ndarray:
+    """Boolean mask [n] with round(fraction * n) agents (at least one) chosen at random."""
+    k = min(n, max(1, int(round(fraction * n))))
+    mask = np.zeros(n, bool)
+    mask[gen.choice(n, size=k, replace=False)] = True
+    return mask

@@ -1,0 +1,9 @@
+"""Metrics: graph metrics of neighbour graphs and task metrics (SPEC section 5).
+
+Graph functions take an adjacency (boolean array or scipy sparse, ``A[i, j]`` = j in N_i).
+"""
+
+from swarmcomm.metrics.graph import clustering_coefficient, connected_components, isolated_fraction
+from swarmcomm.metrics.task import METRICS
+
+__all__ = ["connected_components", "clustering_coefficient", "isolated_fraction", "METRICS"]

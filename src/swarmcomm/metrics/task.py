@@ -1,0 +1,177 @@
+"""Task metrics and the compiled per-iteration bookkeeping behind them (SPEC section 5).
+
+Each metric is one function here; ``METRICS`` lists every metric name with its definition.
+Tasks call these from their ``observe`` and ``finish`` hooks on whole batches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: Every metric the system records, with its definition (SPEC section 5 names first).
+METRICS: dict[str, str] = {
+    "PF": "percent of targets discovered by the end",
+    "NCC": "number of weakly connected components, averaged over iterations",
+    "L": "iterations from the first informed agent to all informed (trial length if never)",
+    "SCC": "mean local clustering coefficient (undirected; degree < 2 counts 0), averaged",
+    "PR": "percent of agents within the reach radius of the goal / rally point at the end",
+    "DINF": "fraction of uninformed agents linked (either direction) to an informed agent, "
+            "averaged over iterations that have both",
+    "D": "percent increase of the mean pairwise agent distance, first to last iteration",
+    "I": "percent of agents whose N_i is empty, averaged",
+    "ASTK": "iterations with the leader in N_i, averaged over agents",
+    "SSTK": "iterations in which at least one agent has the leader in N_i",
+    "INF": "fraction of agents that at least once had a directed path of links to the leader",
+    "POL": "polarisation |mean unit heading|, averaged",
+    "DEG": "mean out-degree |N_i| (links per agent), averaged",
+    "CAUGHT": "percent of agents that ever touched the predator's body",
+    "INFORMED": "percent of agents informed at the end",
+}
+
+
+@njit(cache=True)
+def discover(pos, targets, found, radius):
+    """Mark targets within ``radius`` of any agent as found (for good).
+
+    pos [B, N, 2]; targets [B, T, 2]; found [B, T] bool (updated in place).
+    """
+    r2 = radius * radius
+    for b in range(pos.shape[0]):
+        for q in range(targets.shape[1]):
+            if found[b, q]:
+                continue
+            tx = targets[b, q, 0]
+            ty = targets[b, q, 1]
+            for i in range(pos.shape[1]):
+                dx = pos[b, i, 0] - tx
+                dy = pos[b, i, 1] - ty
+                if dx * dx + dy * dy <= r2:
+                    found[b, q] = True
+                    break
+
+
+@njit(cache=True)
+def spread(indptr, indices, informed, n):
+    """One hop of information along links: i becomes informed if some j in N_i is informed.
+
+    Synchronous: reads the informed state before the hop. informed [B, N] bool, in place.
+    """
+    for b in range(informed.shape[0]):
+        before = informed[b].copy()
+        for i in range(n):
+            if before[i]:
+                continue
+            for s in range(indptr[b, i], indptr[b, i + 1]):
+                j = indices[b, s]
+                if j < n and before[j]:
+                    informed[b, i] = True
+                    break
+
+
+@njit(cache=True)
+def direct_influence(indptr, indices, informed, n, out):
+    """Fraction of uninformed agents linked (either direction) to an informed agent.
+
+    out [B] receives the fraction, or NaN when the trial has no informed or no uninformed agent.
+    """
+    for b in range(informed.shape[0]):
+        linked = np.zeros(n, np.bool_)
+        n_inf = 0
+        for i in range(n):
+            if informed[b, i]:
+                n_inf += 1
+            for s in range(indptr[b, i], indptr[b, i + 1]):
+                j = indices[b, s]
+                if j >= n:
+                    continue
+                if informed[b, j] and not informed[b, i]:
+                    linked[i] = True
+                elif informed[b, i] and not informed[b, j]:
+                    linked[j] = True
+        n_un = n - n_inf
+        if n_inf == 0 or n_un == 0:
+            out[b] = np.nan
+        else:
+            out[b] = linked.sum() / n_un
+
+
+@njit(cache=True)
+def reaches(indptr, indices, n, target, sees, reached):
+    """Agents with a directed path of links to node ``target`` (the leader).
+
+    sees [B, N] bool receives "target in N_i"; reached [B, N] bool receives "some path
+    i -> ... -> target" (breadth-first search over reversed links).
+    """
+    for b in range(indptr.shape[0]):
+        ip = indptr[b]
+        ix = indices[b]
+        # Reverse adjacency among agents: rev[j] lists i with j in N_i.
+        cnt = np.zeros(n + 1, np.int64)
+        for i in range(n):
+            for s in range(ip[i], ip[i + 1]):
+                j = ix[s]
+                if j < n:
+                    cnt[j + 1] += 1
+        for j in range(n):
+            cnt[j + 1] += cnt[j]
+        rev = np.empty(cnt[n], np.int64)
+        fill = cnt[:-1].copy()
+        queue = np.empty(n, np.int64)
+        head = 0
+        tail = 0
+        for i in range(n):
+            sees[b, i] = False
+            reached[b, i] = False
+            for s in range(ip[i], ip[i + 1]):
+                j = ix[s]
+                if j < n:
+                    rev[fill[j]] = i
+                    fill[j] += 1
+                elif j == target:
+                    sees[b, i] = True
+        for i in range(n):
+            if sees[b, i]:
+                reached[b, i] = True
+                queue[tail] = i
+                tail += 1
+        while head < tail:
+            j = queue[head]
+            head += 1
+            for s in range(cnt[j], cnt[j + 1]):
+                i = rev[s]
+                if not reached[b, i]:
+                    reached[b, i] = True
+                    queue[tail] = i
+                    tail += 1
+
+
+def percent_found(found: np.ndarray) -> np.ndarray:
+    """PF: percent of targets found, per trial. found [B, T] bool -> [B]."""
+    if found.shape[1] == 0:
+        return np.full(found.shape[0], np.nan)
+    return 100.0 * found.mean(axis=1)
+
+
+def within(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
+    """[B, N] bool: agents within ``radius`` (inclusive) of ``point`` [B, 2]. pos [B, N, 2]."""
+    return np.hypot(pos[..., 0] - point[:, None, 0], pos[..., 1] - point[:, None, 1]) <= radius
+
+
+def percent_reached(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
+    """PR: percent of agents within ``radius`` of ``point`` [B, 2]. pos [B, N, 2] -> [B]."""
+    return 100.0 * within(pos, point, radius).mean(axis=1)
+
+
+def latency(first: np.ndarray, everyone: np.ndarray, steps: int) -> np.ndarray:
+    """L: iterations from the first informed agent to all informed; ``steps`` if never.
+
+    first, everyone [B] int: iteration of the first informed agent / of everyone informed,
+    -1 when it never happened.
+    """
+    return np.where((first >= 0) & (everyone >= 0), everyone - first, steps).astype(float)
+
+
+def nan_mean(total: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Mean of accumulated values over the iterations that counted (0 when none did)."""
+    return np.where(count > 0, total / np.maximum(count, 1), 0.0)

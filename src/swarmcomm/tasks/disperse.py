@@ -1,0 +1,59 @@
+"""Disperse (SPEC 4.4): agents start packed around the arena centre and feel a radial push.
+
+The push has constant strength s (a fraction of the unit swarming force) away from the centre.
+"""
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from swarmcomm.config import TrialConfig
+from swarmcomm.tasks.base import (
+    Task,
+    TaskState,
+    obstacles_for,
+    pull,
+    random_headings,
+    register,
+    stack,
+    start_swarm,
+)
+
+
+class DisperseParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    N_o: int = Field(6, ge=0, description="number of obstacles (SPEC 6: middle of {3, 6, 9})")
+    s: float = Field(0.9, ge=0, description="radial push as a fraction of the swarming force "
+                     "(SPEC 6: middle of {45, 90, 135} %)")
+    pack_spacing: float = Field(8.0, gt=0, description="start disk area per agent is "
+                                "pack_spacing**2, px: packed, below every r_r level")
+
+
+@register
+class Disperse(Task):
+    name = "disperse"
+    Params = DisperseParams
+    default_steps = 200
+    primary = "D"
+    description = "disperse from a packed start under a radial push"
+
+    def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
+        p, a = cfg.params, cfg.arena
+        c = (a.width / 2, a.height / 2)
+        radius = max(p.pack_spacing * np.sqrt(cfg.swarm.N / np.pi), 2 * cfg.swarm.body_radius)
+        start = np.array([[c[0], c[1], radius]])
+        obstacles, pos, head = [], [], []
+        for g in gens:
+            obs = obstacles_for(cfg, g, p.N_o, start)
+            obstacles.append(obs)
+            pos.append(start_swarm(cfg, g, c, obs, radius=radius))
+            head.append(random_headings(g, cfg.swarm.N))
+        ts = TaskState(pos=np.stack(pos), head=np.stack(head), obstacles=stack(obstacles, 3))
+        ts.extra.update(centre=np.tile(np.array(c, float), (len(gens), 1)), s=p.s)
+        return ts
+
+    def force(self, ts, pos, head, graph):
+        return pull(pos, ts.extra["centre"], ts.extra["s"], away=True)
+
+    def snapshot(self, ts, b):
+        return {"centre": ts.extra["centre"][b].copy()}

@@ -1,0 +1,99 @@
+"""Follow (SPEC 4.6): a leader wanders the arena; agents that perceive it are attracted to it.
+
+The leader has an agent-sized body and the agents' speed, wanders smoothly at random (its
+heading changes by a Gaussian step each iteration) and reflects at the walls. It is a node of
+the communication graph (agents can have it in N_i; it perceives nothing), it blocks visual
+lines of sight, and it is not a swarm member (no swarming force, not counted in NCC, SCC, I).
+"""
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from swarmcomm.config import TrialConfig
+from swarmcomm.metrics.task import reaches
+from swarmcomm.tasks.base import Task, TaskState, pull, random_headings, register, start_swarm
+
+
+class FollowParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    omega: float = Field(0.5, ge=0, description="weight of the pull toward the leader")
+    wander_sigma: float = Field(0.1, ge=0, description="SD of the leader's heading change per "
+                                "iteration, rad (smooth random wander)")
+    leader_speed: float = Field(1.0, gt=0, description="leader speed / agent speed (SPEC 4.6: "
+                                "the same speed)")
+
+
+@register
+class Follow(Task):
+    name = "follow"
+    Params = FollowParams
+    default_steps = 2000
+    primary = "SSTK"
+    description = "follow a wandering leader"
+
+    def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
+        p, a, s = cfg.params, cfg.arena, cfg.swarm
+        c = (a.width / 2, a.height / 2)
+        steps = cfg.steps
+        pos, head, leader, lhead, noise = [], [], [], [], []
+        for g in gens:
+            pos.append(start_swarm(cfg, g, c, np.zeros((0, 3))))
+            head.append(random_headings(g, s.N))
+            ang = g.uniform(-math.pi, math.pi)
+            dist = cfg.start_radius + cfg.zones.r_r
+            leader.append([c[0] + dist * math.cos(ang), c[1] + dist * math.sin(ang)])
+            lhead.append(g.uniform(-math.pi, math.pi))
+            noise.append(g.standard_normal(steps))
+        ts = TaskState(pos=np.stack(pos), head=np.stack(head),
+                       obstacles=np.zeros((len(gens), 0, 3)))
+        b = len(gens)
+        ts.extra.update(
+            leader=np.array(leader, float)[:, None, :], lhead=np.array(lhead, float)[:, None],
+            noise=np.stack(noise) * p.wander_sigma, speed=p.leader_speed * s.speed,
+            omega=p.omega, width=a.width, height=a.height, body=s.body_radius,
+            sees=np.zeros((b, s.N), bool), reached=np.zeros((b, s.N), bool),
+            ever=np.zeros((b, s.N), bool), astk=np.zeros((b, s.N)), sstk=np.zeros(b))
+        return ts
+
+    def bodies(self, ts):
+        return ts.extra["leader"], ts.extra["lhead"]
+
+    def observe(self, ts, t, pos, head, graph):
+        e = ts.extra
+        n = pos.shape[1]
+        reaches(graph.indptr, graph.indices, n, n, e["sees"], e["reached"])
+        e["astk"] += e["sees"]
+        e["sstk"] += e["sees"].any(axis=1)
+        e["ever"] |= e["reached"]
+
+    def force(self, ts, pos, head, graph):
+        e = ts.extra
+        return pull(pos, e["leader"][:, 0, :], e["omega"], e["sees"])
+
+    def move(self, ts, t):
+        e = ts.extra
+        th = e["lhead"][:, 0] + e["noise"][:, t]
+        x = e["leader"][:, 0, 0] + e["speed"] * np.cos(th)
+        y = e["leader"][:, 0, 1] + e["speed"] * np.sin(th)
+        lo, hx, hy = e["body"], e["width"] - e["body"], e["height"] - e["body"]
+        hit_x = (x < lo) | (x > hx)
+        hit_y = (y < lo) | (y > hy)
+        vx = np.where(hit_x, -np.cos(th), np.cos(th))
+        vy = np.where(hit_y, -np.sin(th), np.sin(th))
+        th = np.arctan2(vy, vx)
+        e["leader"][:, 0, 0] = np.clip(np.where(hit_x, e["leader"][:, 0, 0], x), lo, hx)
+        e["leader"][:, 0, 1] = np.clip(np.where(hit_y, e["leader"][:, 0, 1], y), lo, hy)
+        e["lhead"][:, 0] = th
+
+    def finish(self, ts, pos, head):
+        e = ts.extra
+        return {"ASTK": e["astk"].mean(axis=1), "SSTK": e["sstk"].copy(),
+                "INF": e["ever"].mean(axis=1)}
+
+    def snapshot(self, ts, b):
+        e = ts.extra
+        return {"leader": e["leader"][b, 0].copy(), "body": e["body"],
+                "sees": e["sees"][b].copy()}

@@ -1,0 +1,88 @@
+"""Rally (SPEC 4.3): a fraction p_i of the agents knows the rally point and pulls toward it.
+
+The informed agents never pass the information on. Agents start in g separate groups.
+"""
+
+import math
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from swarmcomm.config import TrialConfig
+from swarmcomm.metrics.task import nan_mean, percent_reached
+from swarmcomm.tasks.base import (
+    Task,
+    TaskState,
+    inform_fraction,
+    pull,
+    random_headings,
+    register,
+    start_swarm,
+)
+from swarmcomm.tasks.goal import Informed
+from swarmcomm.world import far_point, place_disks
+
+
+class RallyParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    p_i: float = Field(0.16, gt=0, le=1, description="fraction of informed agents (SPEC 6: "
+                       "middle of {8, 16, 24} %)")
+    g: int = Field(1, ge=1, description="number of start groups (SPEC 6: {1, 2, 4})")
+    omega: float = Field(0.5, ge=0, description="weight of the pull toward the rally point")
+    reach_radius: float = Field(50.0, gt=0, description="PR counts agents this close to the "
+                                "rally point, px (SPEC 5)")
+    rally_distance: float = Field(0.35, gt=0, le=1.0, description="minimum distance of the rally "
+                                  "point from the groups' centre, fraction of the shorter side")
+
+
+@register
+class Rally(Task):
+    name = "rally"
+    Params = RallyParams
+    default_steps = 750
+    primary = "PR"
+    description = "rally at a point known to a few"
+
+    def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
+        p, a, n = cfg.params, cfg.arena, cfg.swarm.N
+        sizes = np.full(p.g, n // p.g)
+        sizes[: n % p.g] += 1
+        spacing = cfg.start_radius / math.sqrt(n / math.pi)
+        radii = [max(spacing * math.sqrt(max(k, 1) / math.pi), 2 * cfg.swarm.body_radius)
+                 for k in sizes]
+        rmax = max(radii)
+        pos, head, rally, informed = [], [], [], []
+        for gen in gens:
+            centres = place_disks(gen, p.g, rmax, a.width, a.height, np.zeros((0, 3)),
+                                  gap=cfg.zones.r_a, wall_gap=cfg.wall_margin,
+                                  what="start groups")
+            parts = [start_swarm(cfg, gen, (c[0], c[1]), np.zeros((0, 3)), n=int(k), radius=r)
+                     for c, k, r in zip(centres, sizes, radii)]
+            mid = centres[:, :2].mean(axis=0)
+            rally.append(far_point(gen, a.width, a.height, (mid[0], mid[1]),
+                                   p.rally_distance * min(a.width, a.height), p.reach_radius))
+            pos.append(np.vstack(parts))
+            head.append(random_headings(gen, n))
+            informed.append(inform_fraction(gen, n, p.p_i))
+        ts = TaskState(pos=np.stack(pos), head=np.stack(head), obstacles=np.zeros((len(gens), 0, 3)))
+        ts.extra.update(point=np.array(rally, float), radius=p.reach_radius, omega=p.omega)
+        Informed.init(ts, np.stack(informed))
+        return ts
+
+    def observe(self, ts, t, pos, head, graph):
+        Informed.record(ts, t, graph)  # no spread: rally information stays with its holders
+
+    def force(self, ts, pos, head, graph):
+        e = ts.extra
+        return pull(pos, e["point"], e["omega"], e["informed"])
+
+    def finish(self, ts, pos, head):
+        e = ts.extra
+        return {"PR": percent_reached(pos, e["point"], e["radius"]),
+                "DINF": nan_mean(e["dinf_sum"], e["dinf_n"])}
+
+    def snapshot(self, ts, b):
+        e = ts.extra
+        return {"goal": e["point"][b].copy(), "goal_radius": e["radius"],
+                "informed": e["informed"][b].copy()}

@@ -1,0 +1,68 @@
+"""Search for multiple targets (SPEC 4.1): explore by swarming alone, among obstacles.
+
+A target is discovered, for good, once any agent comes within ``detect_radius`` of it.
+"""
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from swarmcomm.config import TrialConfig
+from swarmcomm.metrics.task import discover, percent_found
+from swarmcomm.tasks.base import (
+    Task,
+    TaskState,
+    obstacles_for,
+    random_headings,
+    register,
+    stack,
+    start_swarm,
+)
+from swarmcomm.world import place_disks
+
+
+class TargetsParams(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    N_o: int = Field(6, ge=0, description="number of obstacles (SPEC 6: middle of {3, 6, 9})")
+    N_t: int = Field(20, ge=1, description="number of targets (SPEC 6: middle of {10, 20, 30})")
+    detect_radius: float = Field(10.0, gt=0, description="discovery distance, px (SPEC 4.1)")
+
+
+@register
+class Targets(Task):
+    name = "targets"
+    Params = TargetsParams
+    default_steps = 1000
+    primary = "PF"
+    description = "search for multiple targets among obstacles"
+
+    def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
+        p = cfg.params
+        a = cfg.arena
+        c = (a.width / 2, a.height / 2)
+        start = np.array([[c[0], c[1], cfg.start_radius]])
+        obstacles, targets, pos, head = [], [], [], []
+        for g in gens:
+            obs = obstacles_for(cfg, g, p.N_o, start)
+            keep = np.vstack([obs, start]) if len(obs) else start
+            tgt = place_disks(g, p.N_t, 0.0, a.width, a.height, keep, gap=p.detect_radius,
+                              wall_gap=cfg.swarm.body_radius, what="targets")[:, :2]
+            obstacles.append(obs)
+            targets.append(tgt)
+            pos.append(start_swarm(cfg, g, c, obs))
+            head.append(random_headings(g, cfg.swarm.N))
+        ts = TaskState(pos=np.stack(pos), head=np.stack(head), obstacles=stack(obstacles, 3))
+        ts.extra["targets"] = np.ascontiguousarray(np.stack(targets))
+        ts.extra["found"] = np.zeros(ts.extra["targets"].shape[:2], bool)
+        ts.extra["radius"] = p.detect_radius
+        return ts
+
+    def observe(self, ts, t, pos, head, graph):
+        discover(pos, ts.extra["targets"], ts.extra["found"], ts.extra["radius"])
+
+    def finish(self, ts, pos, head):
+        discover(pos, ts.extra["targets"], ts.extra["found"], ts.extra["radius"])
+        return {"PF": percent_found(ts.extra["found"])}
+
+    def snapshot(self, ts, b):
+        return {"targets": ts.extra["targets"][b].copy(), "found": ts.extra["found"][b].copy()}
