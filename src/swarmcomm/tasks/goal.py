@@ -77,7 +77,7 @@ class Goal(Task):
         for g in gens:
             c = (g.uniform(edge, a.width - edge), g.uniform(edge, a.height - edge))
             goal = far_point(g, a.width, a.height, c, p.goal_distance * min(a.width, a.height),
-                             margin=p.goal_radius)
+                             margin=min(p.goal_radius, 0.25 * min(a.width, a.height)))
             keep = np.array([[c[0], c[1], r0], [goal[0], goal[1], p.goal_radius]])
             obs = obstacles_for(cfg, g, p.N_o, keep)
             obstacles.append(obs)

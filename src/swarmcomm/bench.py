@@ -1,0 +1,60 @@
+"""Speed measurement: agent-steps per second of whole trials, per model and swarm size.
+
+Measured on one core (numba kernels are single-threaded), kernels compiled before timing, at
+constant density: the arena side grows with sqrt(N) from 1000 px at N = 200. A trial here is
+the ``flock`` task (no task force), so the figure is the cost of the neighbour sets, the
+swarming update and the per-iteration graph metrics (NCC, SCC, I) together.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+
+from swarmcomm.config import make_config
+from swarmcomm.simulate import simulate_batch
+
+__all__ = ["measure", "run_bench", "SPEC_TARGETS"]
+
+#: SPEC section 11 targets at N = 200, agent-steps per second on one core.
+SPEC_TARGETS = {"metric": 5e6, "topological": 2e6, "visual": 0.5e6}
+
+
+def _config(model: str, n: int, steps: int):
+    side = 1000.0 * math.sqrt(n / 200.0)
+    return make_config("flock", model=model, N=n, steps=steps, width=side, height=side)
+
+
+def measure(model: str, n: int, seconds: float = 1.0, seed: int = 1) -> float:
+    """Agent-steps per second of a ``model`` trial with ``n`` agents (after compilation)."""
+    simulate_batch(_config(model, n, 5), [seed])  # compile / load kernels
+    steps = 20
+    while True:
+        t0 = time.perf_counter()
+        simulate_batch(_config(model, n, steps), [seed])
+        dt = time.perf_counter() - t0
+        if dt >= seconds or steps >= 100_000:
+            return n * steps / dt
+        steps = int(steps * max(2.0, 1.2 * seconds / max(dt, 1e-3)))
+
+
+def run_bench(models: Sequence[str], sizes: Sequence[int], seconds: float = 1.0,
+              out: Callable[[str], None] = print) -> dict[tuple[str, int], float]:
+    """Print and return agent-steps/s per (model, N)."""
+    out(f"swarmcomm bench: {os.cpu_count()} cores on this machine; one core used; "
+        f"flock task, constant density (side = 1000 px * sqrt(N / 200))")
+    out("agent-steps per second (M = 10^6), graph metrics included")
+    out(f"{'model':>12} " + " ".join(f"{'N=' + str(n):>10}" for n in sizes) + "   SPEC @200")
+    results: dict[tuple[str, int], float] = {}
+    for model in models:
+        row = []
+        for n in sizes:
+            rate = measure(model, n, seconds)
+            results[(model, n)] = rate
+            row.append(f"{rate / 1e6:>9.2f}M")
+        target = SPEC_TARGETS.get(model)
+        note = f"   >= {target / 1e6:.1f}M" if target else ""
+        out(f"{model:>12} " + " ".join(row) + note)
+    return results

@@ -1,0 +1,271 @@
+"""The ``swarmcomm`` command.
+
+Subcommands: ``simulate`` (one trial), ``network`` (neighbour graph of tracked positions),
+``bench`` (speed), ``figure`` (figure sheets), ``campaign`` (plan / run / status), ``export``,
+``analyze`` and ``reproduce``. Every configuration field is an option named after it
+(``--N``, ``--r-r``, ``--n-top``, ``--N-o``). Bad input exits with code 2 and one message.
+Heavy libraries (matplotlib, pandas, dask) are imported by the subcommands that need them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from swarmcomm.config import ConfigError
+
+__all__ = ["main", "build_parser"]
+
+
+def option_name(field: str) -> str:
+    """CLI option of a configuration field: ``r_r`` -> ``--r-r``, ``N_o`` -> ``--N-o``."""
+    return "--" + field.replace("_", "-")
+
+
+def _all_fields() -> dict[str, Any]:
+    """Every flat configuration field of every task (first description wins)."""
+    from swarmcomm.config import flat_fields
+    from swarmcomm.tasks import names
+
+    fields: dict[str, Any] = {}
+    for task in names():
+        for name, info in flat_fields(task).items():
+            fields.setdefault(name, info)
+    return fields
+
+
+def add_config_options(parser: argparse.ArgumentParser, skip: Sequence[str] = ()) -> None:
+    """One ``--field-name`` option per configuration field; values are validated by pydantic."""
+    group = parser.add_argument_group("configuration (any field; see `swarmcomm simulate -h`)")
+    for name, info in _all_fields().items():
+        if name in skip:
+            continue
+        desc = (info.description or "").replace("%", "%%")
+        group.add_argument(option_name(name), dest=f"cfg_{name}", default=None, metavar="V",
+                           help=f"{desc} [default: {info.default}]")
+
+
+def config_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The configuration fields given on the command line, as strings for pydantic to parse."""
+    out = {}
+    for key, value in vars(args).items():
+        if key.startswith("cfg_") and value is not None:
+            out[key[4:]] = _parse_value(value)
+    return out
+
+
+def _parse_value(text: str) -> Any:
+    low = text.strip().lower()
+    if low in ("none", "null"):
+        return None
+    return text
+
+
+# ----------------------------------------------------------------------------- simulate
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from swarmcomm.simulate import simulate_batch
+
+    if args.from_db:
+        if not args.key:
+            raise ConfigError("--from-db needs --key KEY (see `swarmcomm export`)", field="key")
+        from swarmcomm.campaign.store import rerun
+
+        result = rerun(args.from_db, args.key)
+    else:
+        from swarmcomm.config import make_config
+
+        overrides = config_overrides(args)
+        if args.model is not None:
+            overrides["model"] = args.model
+        cfg = make_config(args.task, **overrides)
+        record = None
+        if args.render:
+            from swarmcomm.render import frames_for
+
+            png = args.render.lower().endswith(".png")
+            record = frames_for(cfg.steps, at=args.at if png else None)
+        result = simulate_batch(cfg, [args.seed], record=record)[0]
+    if args.render:
+        from swarmcomm.render import render
+
+        render(result, args.render, at=args.at)
+    if args.json:
+        out = result.to_dict()
+        if not args.series:
+            out.pop("series")
+        print(json.dumps(out, indent=2))
+    else:
+        cfg = result.config
+        print(f"task {cfg.task}  model {cfg.comm.model}  N {cfg.swarm.N}  steps {cfg.steps}  "
+              f"seed {result.seed}  ({result.wall_time:.2f} s)")
+        from swarmcomm.metrics.task import METRICS
+
+        for name, value in result.metrics.items():
+            print(f"  {name:>8} = {value:12.4f}   {METRICS.get(name, '')}")
+        if args.render:
+            print(f"rendered {args.render}")
+    return 0
+
+
+def _add_simulate(sub) -> None:
+    p = sub.add_parser("simulate", allow_abbrev=False, help="run one trial and print its metrics",
+                       description="Run one trial of a task and print every metric.")
+    p.add_argument("task", nargs="?", default="flock",
+                   help="task: targets, goal, rally, disperse, avoid, follow, flock")
+    p.add_argument("--model", default=None, help="communication model (metric, topological, "
+                   "visual, delaunay, or a registered plugin)")
+    p.add_argument("--seed", type=int, default=0, help="the trial's seed")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--series", action="store_true", help="with --json: per-iteration series too")
+    p.add_argument("--render", metavar="FILE", help="draw the trial: .png (one frame, see --at), "
+                   ".gif, or .mp4 (needs ffmpeg)")
+    p.add_argument("--at", type=int, default=None, help="iteration drawn in a .png")
+    p.add_argument("--from-db", metavar="DB", help="re-run a stored trial of a campaign database")
+    p.add_argument("--key", help="with --from-db: the trial key")
+    add_config_options(p, skip=("model",))
+    p.set_defaults(func=cmd_simulate)
+
+
+# ----------------------------------------------------------------------------- network
+def cmd_network(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from swarmcomm.comm import neighbor_graph
+
+    table = _read_csv(args.file, ("x", "y", "heading"))
+    obstacles = None
+    if args.obstacles:
+        o = _read_csv(args.obstacles, ("x", "y", "radius"))
+        obstacles = np.column_stack([o["x"], o["y"], o["radius"]])
+    params = {k: v for k, v in (("d_met", args.d_met), ("n_top", args.n_top),
+                                ("d_vis", args.d_vis), ("phi", args.phi)) if v is not None}
+    A = neighbor_graph(args.model, np.column_stack([table["x"], table["y"]]), table["heading"],
+                       obstacles=obstacles, body_radius=args.body_radius, **params).tocoo()
+    order = np.lexsort((A.col, A.row))
+    lines = ["i,j"] + [f"{i},{j}" for i, j in zip(A.row[order], A.col[order])]
+    text = "\n".join(lines) + "\n"
+    if args.out:
+        from pathlib import Path
+
+        Path(args.out).write_text(text)
+        print(f"{len(order)} links among {len(table['x'])} individuals -> {args.out}",
+              file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _read_csv(path: str, columns: Sequence[str]) -> dict[str, Any]:
+    import csv
+    from pathlib import Path
+
+    import numpy as np
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"no such file: {path}", field="file")
+    with p.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        header = [h.strip() for h in (reader.fieldnames or [])]
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise ConfigError(f"{path}: missing column(s) {', '.join(missing)} "
+                              f"(found: {', '.join(header) or 'none'})", field="file")
+        rows = [{k.strip(): v for k, v in r.items() if k is not None} for r in reader]
+    out = {}
+    for c in columns:
+        try:
+            out[c] = np.array([float(r[c]) for r in rows], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{path}: column {c!r} must hold numbers", field="file") from None
+    return out
+
+
+def _add_network(sub) -> None:
+    p = sub.add_parser("network", allow_abbrev=False, help="neighbour graph of tracked positions (CSV in, edges out)",
+                       description="Read columns x, y, heading (px, rad) and write the directed "
+                       "edge list i,j (j in N_i) of a communication model.")
+    p.add_argument("file", help="CSV with columns x, y, heading")
+    p.add_argument("--model", default="visual", help="communication model [default: visual]")
+    p.add_argument("--out", help="output CSV (default: standard output)")
+    p.add_argument("--obstacles", help="CSV with columns x, y, radius (occluders)")
+    p.add_argument("--body-radius", type=float, default=3.0, help="body radius, px [3]")
+    p.add_argument("--d-met", type=float, default=None, help="metric range, px [40]")
+    p.add_argument("--n-top", type=int, default=None, help="topological count [7]")
+    p.add_argument("--d-vis", type=float, default=None, help="visual range, px [unbounded]")
+    p.add_argument("--phi", type=float, default=None, help="field-of-view half-angle, rad [2pi/3]")
+    p.set_defaults(func=cmd_network)
+
+
+# ----------------------------------------------------------------------------- bench
+def cmd_bench(args: argparse.Namespace) -> int:
+    from swarmcomm.bench import run_bench
+
+    run_bench(models=args.models, sizes=args.sizes, seconds=args.seconds, out=print)
+    return 0
+
+
+def _add_bench(sub) -> None:
+    p = sub.add_parser("bench", allow_abbrev=False, help="agent-steps per second per model and swarm size",
+                       description="Agent-steps per second of whole trials (graph metrics "
+                       "included) on one core, constant density, kernels compiled first.")
+    p.add_argument("--models", nargs="+", default=["metric", "topological", "visual"])
+    p.add_argument("--sizes", nargs="+", type=int, default=[50, 200, 1000, 5000])
+    p.add_argument("--seconds", type=float, default=1.0, help="time budget per measurement")
+    p.set_defaults(func=cmd_bench)
+
+
+# ----------------------------------------------------------------------------- figure
+def cmd_figure(args: argparse.Namespace) -> int:
+    from swarmcomm.render import figure_tasks
+
+    path = figure_tasks(args.out, N=args.N, seed=args.seed, at=args.at)
+    print(f"wrote {path}")
+    return 0
+
+
+def _add_figure(sub) -> None:
+    p = sub.add_parser("figure", allow_abbrev=False, help="figure sheets (tasks x models)")
+    p.add_argument("kind", choices=["tasks"], help="tasks: the study's figure of tasks")
+    p.add_argument("--out", default="tasks.png")
+    p.add_argument("--N", type=int, default=50)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--at", type=int, default=None, help="iteration shown in every panel")
+    p.set_defaults(func=cmd_figure)
+
+
+# ----------------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    from swarmcomm import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="swarmcomm", allow_abbrev=False,
+        description="Communication model-task pairing in artificial swarms.")
+    parser.add_argument("--version", action="version", version=f"swarmcomm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_simulate(sub)
+    _add_network(sub)
+    _add_bench(sub)
+    _add_figure(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``swarmcomm`` command; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ConfigError as err:
+        print(f"swarmcomm: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("swarmcomm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

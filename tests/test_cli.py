@@ -1,0 +1,76 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from swarmcomm.cli import main
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "swarmcomm.cli", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_simulate_json(capsys):
+    assert main(["simulate", "--model", "visual", "--N", "40", "--steps", "30", "--seed", "1",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["model"] == "visual" and out["N"] == 40 and out["steps"] == 30
+    for key in ("NCC", "SCC", "I", "D"):
+        assert key in out
+
+
+@pytest.mark.parametrize("task,extra", [("targets", ["--N-o", "3", "--N-t", "5"]),
+                                        ("rally", ["--p-i", "0.24", "--g", "2"]),
+                                        ("follow", [])])
+def test_simulate_tasks(task, extra, capsys):
+    assert main(["simulate", task, "--model", "topological", "--n-top", "5", "--N", "30",
+                 "--steps", "20", "--json", *extra]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["task"] == task
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["simulate", "--N", "0"], "'N'"),
+    (["simulate", "--r-r", "-3"], "'r_r'"),
+    (["simulate", "--model", "nope"], "unknown communication model"),
+    (["simulate", "nope"], "unknown task"),
+    (["simulate", "goal", "--N-t", "4"], "N_t"),
+    (["network", "missing.csv"], "no such file"),
+])
+def test_bad_input_exit_2(args, needle):
+    r = run(*args)
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr
+    assert r.stderr.count("error") == 1
+
+
+def test_unknown_option_exit_2():
+    r = run("simulate", "--bogus-field", "3")
+    assert r.returncode == 2
+
+
+def test_network_csv(tmp_path):
+    rng = np.random.default_rng(1)
+    pos = rng.uniform(0, 100, (25, 2))
+    head = rng.uniform(-np.pi, np.pi, 25)
+    src = tmp_path / "tracks.csv"
+    src.write_text("x,y,heading\n" + "\n".join(f"{x},{y},{h}" for (x, y), h in zip(pos, head)))
+    out = tmp_path / "edges.csv"
+    assert main(["network", str(src), "--model", "visual", "--out", str(out)]) == 0
+    lines = out.read_text().strip().splitlines()
+    assert lines[0] == "i,j"
+    edges = {tuple(map(int, line.split(","))) for line in lines[1:]}
+    from swarmcomm import neighbor_graph
+
+    A = neighbor_graph("visual", pos, head)
+    assert edges == set(zip(*A.nonzero()))
+
+
+def test_network_missing_column(tmp_path):
+    src = tmp_path / "bad.csv"
+    src.write_text("x,y\n1,2\n")
+    r = run("network", str(src))
+    assert r.returncode == 2 and "heading" in r.stderr
