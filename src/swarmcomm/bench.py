@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from swarmcomm.config import make_config
 from swarmcomm.simulate import simulate_batch
 
-__all__ = ["measure", "run_bench", "SPEC_TARGETS"]
+__all__ = ["measure", "run_bench", "campaign_throughput", "SPEC_TARGETS"]
 
 #: SPEC section 11 targets at N = 200, agent-steps per second on one core.
 SPEC_TARGETS = {"metric": 5e6, "topological": 2e6, "visual": 0.5e6}
@@ -58,3 +58,53 @@ def run_bench(models: Sequence[str], sizes: Sequence[int], seconds: float = 1.0,
         note = f"   >= {target / 1e6:.1f}M" if target else ""
         out(f"{model:>12} " + " ".join(row) + note)
     return results
+
+
+def _run_cell(args: tuple) -> tuple[str, float, int]:
+    cfg, seeds = args
+    t0 = time.perf_counter()
+    simulate_batch(cfg, seeds)
+    return cfg.task, time.perf_counter() - t0, len(seeds)
+
+
+def campaign_throughput(every: int = 24, workers: int = 2, trials: int = 1,
+                        out: Callable[[str], None] = print) -> dict[str, float]:
+    """Trials per second on a systematic sample of the paper preset's cells.
+
+    Every ``every``-th cell of ``paper`` (``trials`` replicates each) runs on ``workers``
+    processes; the full 115,200-trial campaign is projected from the sampled mean trial cost
+    per task, weighted by each task's share of the campaign.
+    """
+    from concurrent.futures import ProcessPoolExecutor
+
+    from swarmcomm.campaign.design import load_campaign
+
+    campaign = load_campaign("paper", trials=trials)
+    cells = campaign.cells[::every]
+    jobs = [(c.config, list(range(trials))) for c in cells]
+    # Warm every worker's kernels (numba's on-disk cache) before the clock starts.
+    warm = [(make_config(t, model=m, N=10, steps=2), [0])
+            for t in {c.task for c in cells} for m in ("metric", "topological", "visual")]
+    with ProcessPoolExecutor(workers) as pool:
+        list(pool.map(_run_cell, warm * workers))
+        t0 = time.perf_counter()
+        results = list(pool.map(_run_cell, jobs))
+        wall = time.perf_counter() - t0
+    n_trials = sum(r[2] for r in results)
+    per_task: dict[str, list[float]] = {}
+    for task, dt, k in results:
+        per_task.setdefault(task, []).append(dt / k)
+    full = load_campaign("paper")
+    counts = {}
+    for cell in full.cells:
+        counts[cell.task] = counts.get(cell.task, 0) + full.trials
+    cpu = sum(counts[t] * (sum(v) / len(v)) for t, v in per_task.items())
+    rate = n_trials / wall
+    out(f"campaign throughput: {n_trials} trials (every {every}th cell of paper, "
+        f"{trials} trial(s) each) in {wall:.1f} s on {workers} workers = {rate:.2f} trials/s")
+    for t, v in per_task.items():
+        out(f"  {t:>9}: {1e3 * sum(v) / len(v):8.1f} ms per trial (one core), "
+            f"{counts[t]:,} trials in the full campaign")
+    out(f"projected full paper campaign (115,200 trials): {cpu / 3600:.2f} core-hours = "
+        f"{cpu / workers / 3600:.2f} h on {workers} cores (SPEC target: 1 h on 2 cores)")
+    return {"rate": rate, "projected_hours": cpu / workers / 3600}

@@ -85,8 +85,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.render:
             from swarmcomm.render import frames_for
 
-            png = args.render.lower().endswith(".png")
-            record = frames_for(cfg.steps, at=args.at if png else None)
+            record = frames_for(cfg.steps, at=args.at, path=args.render)
         result = simulate_batch(cfg, [args.seed], record=record)[0]
     if args.render:
         from swarmcomm.render import render
@@ -202,9 +201,12 @@ def _add_network(sub) -> None:
 
 # ----------------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
-    from swarmcomm.bench import run_bench
+    from swarmcomm.bench import campaign_throughput, run_bench
 
-    run_bench(models=args.models, sizes=args.sizes, seconds=args.seconds, out=print)
+    if not args.no_models:
+        run_bench(models=args.models, sizes=args.sizes, seconds=args.seconds, out=print)
+    if args.campaign:
+        campaign_throughput(every=args.every, workers=args.workers, out=print)
     return 0
 
 
@@ -215,6 +217,12 @@ def _add_bench(sub) -> None:
     p.add_argument("--models", nargs="+", default=["metric", "topological", "visual"])
     p.add_argument("--sizes", nargs="+", type=int, default=[50, 200, 1000, 5000])
     p.add_argument("--seconds", type=float, default=1.0, help="time budget per measurement")
+    p.add_argument("--campaign", action="store_true", help="also campaign throughput on a "
+                   "sample of the paper preset, with the projected time of the full campaign")
+    p.add_argument("--every", type=int, default=24, help="with --campaign: sample every k-th "
+                   "cell [24]")
+    p.add_argument("--workers", type=int, default=2, help="with --campaign: processes [2]")
+    p.add_argument("--no-models", action="store_true", help="skip the per-model table")
     p.set_defaults(func=cmd_bench)
 
 
@@ -237,6 +245,42 @@ def _add_figure(sub) -> None:
     p.set_defaults(func=cmd_figure)
 
 
+# ----------------------------------------------------------------------------- reproduce
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from swarmcomm.reproduce import reproduce
+
+    if args.trials < 1:
+        raise ConfigError(f"--trials must be at least 1, got {args.trials}", field="trials")
+    if args.workers is not None and args.workers < 0:
+        raise ConfigError(f"--workers must be >= 0, got {args.workers}", field="workers")
+    r = reproduce(args.out, trials=args.trials, workers=args.workers, scheduler=args.scheduler,
+                  progress=not args.no_progress, reference=args.reference)
+    print(f"{r.done} trials run, {r.failed} failed -> {r.db_path}")
+    if r.interrupted:
+        print("interrupted: run the same command again to resume")
+        return 130
+    print(f"report: {r.report}")
+    return 1 if r.failed else 0
+
+
+def _add_reproduce(sub) -> None:
+    from swarmcomm.reproduce import DEFAULT_TRIALS
+
+    p = sub.add_parser("reproduce", allow_abbrev=False,
+                       help="run the study's design and write its report (resumable)",
+                       description="The paper campaign (six tasks, six model levels, every "
+                       "factor level) with K trials per cell, then the analysis report.")
+    p.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
+                   help=f"trials per cell (the study: 25) [default: {DEFAULT_TRIALS}]")
+    p.add_argument("--out", default="study", help="output folder [study]")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes [all cores]")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--reference", default=None, help="CSV of reference values (task, metric, "
+                   "model, mean, sd)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_reproduce)
+
+
 # ----------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     from swarmcomm import __version__
@@ -250,6 +294,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_network(sub)
     _add_bench(sub)
     _add_figure(sub)
+    from swarmcomm.analysis.cli import add_parser as add_analyze
+    from swarmcomm.campaign.cli import add_parsers as add_campaign
+
+    add_campaign(sub)
+    add_analyze(sub)
+    _add_reproduce(sub)
     return parser
 
 

@@ -1,0 +1,261 @@
+"""Rendering (SPEC 8): PNG snapshots of every task, GIF / MP4 animations, the figure of tasks."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from dataclasses import replace
+
+import matplotlib
+import numpy as np
+import pytest
+from PIL import Image
+
+from swarmcomm import render as rd
+from swarmcomm.config import ConfigError, make_config
+from swarmcomm.render import draw_frame, figure_tasks, frames_for, render, view_of
+from swarmcomm.simulate import Frame, simulate
+
+SIZE = 400
+
+#: task -> (model, steps, iteration shown, zoom, colour of its entities in the picture)
+CASES = {
+    "targets": ("metric", 60, 60, True, rd._NOT_FOUND),
+    "goal": ("visual", 60, 40, True, rd._GOAL),
+    "rally": ("topological", 60, 40, True, rd._RALLY),
+    "disperse": ("metric", 60, 30, False, rd._OBSTACLE),
+    "avoid": ("metric", 60, 40, True, rd._PREDATOR),
+    "follow": ("visual", 60, 40, True, rd._LEADER),
+    "flock": ("topological", 60, 60, True, None),
+}
+
+
+def _rgb(hex_colour: str) -> np.ndarray:
+    return np.array(matplotlib.colors.to_rgb(hex_colour)) * 255
+
+
+def _pixels(path) -> np.ndarray:
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"), float)
+
+
+def _count_near(px: np.ndarray, hex_colour: str, tol: float = 25.0) -> int:
+    return int((np.linalg.norm(px - _rgb(hex_colour), axis=-1) < tol).sum())
+
+
+def _assert_nontrivial(px: np.ndarray) -> None:
+    assert px.std() > 10, "the picture is (nearly) blank"
+    colours = np.unique(px.reshape(-1, 3).astype(np.uint8), axis=0)
+    assert len(colours) > 20, f"only {len(colours)} distinct colours"
+
+
+def _entity_pixels(frame: Frame, cfg, colour: str, view) -> int:
+    """Pixels of ``colour`` that the task's entities add: the frame drawn with, less without,
+    its task dict and occluders (the same view)."""
+    counts = []
+    for f in (frame, replace(frame, task={}, occluders=np.zeros((0, 3)))):
+        fig, ax = _axes(SIZE)
+        draw_frame(ax, f, cfg, view=view, title="")
+        fig.canvas.draw()
+        counts.append(_count_near(np.asarray(fig.canvas.buffer_rgba())[..., :3].astype(float),
+                                  colour))
+    return counts[0] - counts[1]
+
+
+@pytest.mark.parametrize("task", sorted(CASES))
+def test_png_of_every_task(task, tmp_path):
+    model, steps, at, zoom, colour = CASES[task]
+    r = simulate(task, model=model, seed=2, N=30, steps=steps,
+                 record=frames_for(steps, at=at, path="x.png"))
+    assert [f.t for f in r.frames] == [at]
+    out = render(r, tmp_path / f"{task}.png", at=at, size=SIZE, zoom=zoom)
+    assert out == tmp_path / f"{task}.png" and out.exists()
+    with Image.open(out) as im:
+        assert im.format == "PNG" and im.size == (SIZE, SIZE)
+    px = _pixels(out)
+    _assert_nontrivial(px)
+    agents = sum(_count_near(px, c) for c in (rd._AGENT, rd._INFORMED, rd._SEES))
+    assert agents > 100, "agents not visible"
+    if colour is not None:
+        view = view_of(r.frames, r.config) if zoom else None
+        added = _entity_pixels(r.frames[0], r.config, colour, view)
+        assert added > 30, f"{task}: its entities ({colour}) are not visible ({added} px)"
+
+
+def test_png_defaults_to_the_last_recorded_frame_and_whole_arena(tmp_path):
+    r = simulate("goal", model="metric", seed=1, N=20, steps=30, record=[10, 30])
+    out = render(r, tmp_path / "last.png", size=300)
+    with Image.open(out) as im:
+        assert im.size == (300, 300)
+    _assert_nontrivial(_pixels(out))
+
+
+def test_gif_has_every_recorded_frame(tmp_path):
+    steps = 40
+    rec = frames_for(steps, max_frames=8, path="x.gif")
+    assert rec[0] == 0 and rec[-1] == steps and len(rec) == 8
+    r = simulate("avoid", model="visual", seed=3, N=25, steps=steps, record=rec)
+    out = render(r, tmp_path / "a.gif", fps=10, size=SIZE)
+    with Image.open(out) as im:
+        assert im.format == "GIF" and im.size == (SIZE, SIZE)
+        assert im.n_frames == len(rec) > 1
+        im.seek(im.n_frames - 1)
+        _assert_nontrivial(np.asarray(im.convert("RGB"), float))
+    # ``at`` ends the animation there
+    out = render(r, tmp_path / "b.gif", at=rec[3], size=200)
+    with Image.open(out) as im:
+        assert im.n_frames == 4
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg not installed")
+def test_mp4_with_ffmpeg(tmp_path):
+    r = simulate("flock", seed=1, N=15, steps=20, record=frames_for(20, max_frames=5))
+    out = render(r, tmp_path / "f.mp4", size=200, fps=5)
+    assert out.exists() and out.stat().st_size > 1000
+
+
+def test_mp4_without_ffmpeg_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setattr(rd.shutil, "which", lambda name: None)
+    r = simulate("flock", seed=1, N=10, steps=10, record=[0, 10])
+    with pytest.raises(ConfigError, match="ffmpeg"):
+        render(r, tmp_path / "f.mp4")
+    assert not (tmp_path / "f.mp4").exists()
+
+
+def test_unrecorded_iteration_unknown_suffix_and_no_frames(tmp_path):
+    r = simulate("flock", seed=1, N=10, steps=20, record=[0, 20])
+    with pytest.raises(ConfigError, match="iteration 7 was not recorded"):
+        render(r, tmp_path / "x.png", at=7)
+    with pytest.raises(ConfigError, match="not recorded"):
+        render(r, tmp_path / "x.gif", at=7)
+    with pytest.raises(ConfigError, match="suffix"):
+        render(r, tmp_path / "x.jpg")
+    with pytest.raises(ConfigError, match="fps"):
+        render(r, tmp_path / "x.gif", fps=0)
+    bare = simulate("flock", seed=1, N=10, steps=5)
+    with pytest.raises(ConfigError, match="no frames"):
+        render(bare, tmp_path / "x.png")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_frames_for():
+    assert frames_for(200, path="a.png") == [200]
+    assert frames_for(200, at=50, path="a.PNG") == [50]
+    assert frames_for(200, at=50, animate=False) == [50]
+    gif = frames_for(1000, path="a.gif")
+    assert len(gif) == 100 and gif[0] == 0 and gif[-1] == 1000 and gif == sorted(set(gif))
+    assert frames_for(5, path="a.gif") == [0, 1, 2, 3, 4, 5]
+    assert frames_for(300, at=120, max_frames=5, path="a.mp4") == [0, 30, 60, 90, 120]
+    # no suffix given: the animation's list, which also holds the snapshot's iteration
+    assert 50 in frames_for(200, at=50) and frames_for(200)[-1] == 200
+    for bad in ({"at": 201}, {"at": -1}, {"path": "a.jpg"}, {"max_frames": 1}):
+        with pytest.raises(ConfigError):
+            frames_for(200, **bad)
+
+
+def test_figure_tasks_sheet(tmp_path):
+    out = figure_tasks(tmp_path / "sheet.png", models=("metric", "visual"),
+                       tasks=("targets", "avoid"), N=20, steps=80, panel=200)
+    with Image.open(out) as im:
+        assert im.size == (400, 400)
+    _assert_nontrivial(_pixels(out))
+    with pytest.raises(ConfigError):
+        figure_tasks(tmp_path / "sheet.gif")
+
+
+def test_figure_tasks_defaults(tmp_path):
+    out = figure_tasks(tmp_path / "fig" / "tasks.png")
+    with Image.open(out) as im:
+        assert im.size == (3 * 400, 5 * 400)
+    px = _pixels(out)
+    _assert_nontrivial(px)
+    for colour in (rd._NOT_FOUND, rd._RALLY, rd._PREDATOR, rd._LEADER, rd._AGENT):
+        assert _count_near(px, colour) > 30
+
+
+# ---------------------------------------------------------------- draw_frame on synthetic frames
+
+
+def _axes(px: int = 400):
+    fig = rd._figure(px)
+    return fig, fig.add_axes((0.05, 0.05, 0.9, 0.9))
+
+
+def test_triangles_point_along_the_heading():
+    cfg = make_config("flock", N=3)
+    pos = np.array([[100.0, 100.0], [500.0, 500.0], [900.0, 200.0]])
+    head = np.array([0.0, math.pi / 2, -3 * math.pi / 4])
+    frame = Frame(t=0, pos=pos, head=head, edges=np.array([[0, 1], [1, 0], [2, 1]]),
+                  bodies=None, occluders=np.zeros((0, 3)))
+    fig, ax = _axes()
+    draw_frame(ax, frame, cfg)
+    polys = [c for c in ax.collections if type(c).__name__ == "PolyCollection"]
+    assert len(polys) == 1
+    tris = np.array([p.vertices[:3] for p in polys[0].get_paths()])
+    assert tris.shape == (3, 3, 2)
+    for k in range(3):
+        centre = tris[k].mean(axis=0)
+        v = tris[k, 0] - pos[k]  # the tip is ahead of the agent
+        assert np.allclose(v / np.linalg.norm(v), [math.cos(head[k]), math.sin(head[k])])
+        assert np.linalg.norm(centre - pos[k]) < np.linalg.norm(v)
+    # (0, 1) and (1, 0) are one link: two line segments in all
+    xy = ax.lines[0].get_xydata()
+    assert np.isfinite(xy).all(axis=1).sum() == 4
+    assert ax.get_xlim() == (0.0, 1000.0) and ax.get_ylim() == (0.0, 1000.0)
+
+
+def test_predator_is_not_drawn_as_an_obstacle_and_leader_links_highlight():
+    cfg = make_config("avoid", N=2)
+    frame = Frame(t=5, pos=np.array([[400.0, 400.0], [410.0, 400.0]]), head=np.zeros(2),
+                  edges=np.zeros((0, 2), int), bodies=None,
+                  occluders=np.array([[450.0, 400.0, 3.0], [200.0, 200.0, 30.0]]),
+                  task={"predator": np.array([450.0, 400.0]), "body": 3.0})
+    obs = rd._obstacles(frame)
+    assert obs.tolist() == [[200.0, 200.0, 30.0]]
+    fig, ax = _axes()
+    draw_frame(ax, frame, cfg)
+    patches = [c for c in ax.collections if type(c).__name__ == "PatchCollection"]
+    assert len(patches) == 1 and len(patches[0].get_paths()) == 1  # the one obstacle
+    red = [p for p in ax.patches if np.allclose(p.get_facecolor()[:3],
+                                                matplotlib.colors.to_rgb(rd._PREDATOR))]
+    assert len(red) == 1 and np.allclose(red[0].center, [450.0, 400.0])  # the predator
+    # follow: agents with the leader (node N) in N_i are the highlighted ones
+    leader = np.array([[420.0, 400.0]])
+    frame = Frame(t=5, pos=np.array([[400.0, 400.0], [410.0, 400.0], [800.0, 800.0]]),
+                  head=np.zeros(3), edges=np.array([[1, 3], [0, 1], [1, 0]]), bodies=leader,
+                  occluders=np.zeros((0, 3)),
+                  task={"leader": leader[0], "body": 3.0, "sees": np.zeros(3, bool)})
+    assert rd._sees(frame).tolist() == [False, True, False]
+    assert "see leader 1/3" in rd._status(frame, make_config("follow", N=3))
+    fig, ax = _axes()
+    draw_frame(ax, frame, make_config("follow", N=3), title="x")
+    assert ax.get_title() == "x"
+    colours = [c for c in ax.collections if type(c).__name__ == "PolyCollection"][0]
+    face = colours.get_facecolors()
+    assert np.allclose(face[1][:3], matplotlib.colors.to_rgb(rd._SEES))
+    assert np.allclose(face[0][:3], matplotlib.colors.to_rgb(rd._AGENT))
+
+
+def test_view_of_is_square_holds_the_swarm_and_goal_and_stays_inside():
+    cfg = make_config("goal", N=3)
+    frame = Frame(t=0, pos=np.array([[100.0, 120.0], [130.0, 100.0], [160.0, 140.0]]),
+                  head=np.zeros(3), edges=np.zeros((0, 2), int), bodies=None,
+                  occluders=np.zeros((0, 3)),
+                  task={"goal": np.array([400.0, 300.0]), "goal_radius": 50.0,
+                        "informed": np.zeros(3, bool)})
+    x0, x1, y0, y1 = view_of(frame, cfg)
+    assert math.isclose(x1 - x0, y1 - y0)
+    assert x0 >= 0 and y0 >= 0 and x1 <= 1000 and y1 <= 1000
+    assert x0 <= 100 and x1 >= 450 and y0 <= 100 and y1 >= 350
+    assert x1 - x0 < 1000
+    # a view wider than the arena is the arena
+    spread = Frame(t=0, pos=np.array([[1.0, 1.0], [999.0, 999.0]]), head=np.zeros(2),
+                   edges=np.zeros((0, 2), int), bodies=None, occluders=np.zeros((0, 3)))
+    assert view_of(spread, cfg) == (0.0, 1000.0, 0.0, 1000.0)
+
+
+def test_render_leaves_the_matplotlib_backend_alone(tmp_path):
+    before = matplotlib.get_backend()
+    r = simulate("flock", seed=1, N=10, steps=10, record=[10])
+    render(r, tmp_path / "x.png", size=200)
+    assert matplotlib.get_backend() == before
