@@ -1,0 +1,95 @@
+"""The ``swarmcomm analyze`` subcommand.
+
+Usage::
+
+    swarmcomm analyze RESULTS.sqlite --out report/ [--n-top 7] [--alpha 0.05]
+                      [--reference FILE.csv] [--metrics PF,NCC,...]
+
+The main CLI calls :func:`add_parser` with its subparsers; the parsed namespace carries the
+handler as ``func`` (and ``handler``). Bad input raises :class:`swarmcomm.config.ConfigError`,
+which the main CLI turns into exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from swarmcomm.config import ConfigError
+
+__all__ = ["add_parser", "run_analyze"]
+
+
+def _metric_list(text: str) -> list[str]:
+    """Parse ``--metrics PF,NCC`` into a list of names."""
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of metric names")
+    return names
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``analyze`` subcommand to a CLI.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :meth:`argparse.ArgumentParser.add_subparsers` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser; its defaults set ``func`` (and ``handler``) to
+        :func:`run_analyze`.
+    """
+    parser = subparsers.add_parser(
+        "analyze", allow_abbrev=False, help="analyse a results database into a report folder",
+        description="Descriptive statistics, one-way and two-way ANOVA, Fisher's LSD, the "
+                    "n_top test, box plots and a recommendation table per task and metric, "
+                    "written as report.md, report.html, figures/*.png and tables/*.csv.")
+    parser.add_argument("results", type=Path, metavar="RESULTS.sqlite",
+                        help="the campaign's SQLite results database")
+    parser.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
+                        help="report folder (default: report)")
+    parser.add_argument("--n-top", type=int, default=7, dest="n_top", metavar="K",
+                        help="n_top of the topological model in model comparisons (default: 7)")
+    parser.add_argument("--alpha", type=float, default=0.05,
+                        help="significance level, in (0, 1) (default: 0.05)")
+    parser.add_argument("--reference", type=Path, default=None, metavar="FILE.csv",
+                        help="reference values (CSV: task, metric, model, mean, sd) shown "
+                             "beside ours")
+    parser.add_argument("--metrics", type=_metric_list, default=None, metavar="M1,M2",
+                        help="metrics to analyse (default: the SPEC metrics and POL)")
+    parser.set_defaults(func=run_analyze, handler=run_analyze)
+    return parser
+
+
+def run_analyze(args: argparse.Namespace) -> int:
+    """Handle ``swarmcomm analyze``: write the report and print where it is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the subcommand (see :func:`add_parser`).
+
+    Returns
+    -------
+    int
+        0 on success.
+
+    Raises
+    ------
+    swarmcomm.config.ConfigError
+        A missing or invalid database, a bad reference file or alpha outside (0, 1).
+    """
+    from swarmcomm.analysis.report import analyze
+
+    if not 0.0 < args.alpha < 1.0:
+        raise ConfigError(f"--alpha must lie strictly between 0 and 1, got {args.alpha}", "alpha")
+    tables = analyze(args.results, args.out, n_top=args.n_top, alpha=args.alpha,
+                     reference=args.reference, metrics=args.metrics)
+    n_fig = len(tables["figures"])
+    n_rec = len(tables["recommendation"])
+    print(f"report written to {args.out / 'report.md'} (and report.html): "
+          f"{len(tables['trials'])} tasks, {n_fig} figures, {n_rec} recommendations")
+    return 0

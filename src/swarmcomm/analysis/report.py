@@ -1,0 +1,739 @@
+"""The analysis report: statistics, figures and tables of a results table, in one folder.
+
+:func:`analyze_frame` turns a results table (one row per trial, SPEC 7) into ``report.md``,
+``report.html``, ``figures/*.png`` and ``tables/*.csv``; :func:`analyze` does the same from a
+campaign's SQLite database.
+
+Rules
+-----
+- Only trials with ``status == "done"`` are analysed; the others are counted, per task and
+  status, as left out.
+- Model comparisons (descriptives, one-way ANOVA, LSD, two-way ANOVA, box plots,
+  recommendation) use the topological model at ``n_top`` only; the n_top test uses every
+  topological trial. Topological trials without an ``n_top`` value count as ``n_top``.
+- A task's factors are the columns that are neither meta columns nor metrics and take more
+  than one (and at most :data:`~swarmcomm.analysis.stats.MAX_FACTOR_LEVELS`) values among its
+  finished trials.
+- A metric is analysed for a task when it has at least one value there; non-finite values
+  count as missing.
+
+Examples
+--------
+>>> from swarmcomm.analysis import analyze_frame
+>>> tables = analyze_frame(results, "report/")  # doctest: +SKIP
+>>> tables["recommendation"][["task", "best", "runner_up", "p"]]  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import os
+import re
+from collections import defaultdict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from swarmcomm.analysis import plots
+from swarmcomm.analysis.stats import (
+    DEFAULT_METRICS,
+    META_COLUMNS,
+    PRIMARY_METRICS,
+    OneWayResult,
+    describe_by_model,
+    detect_factors,
+    lsd_pair,
+    lsd_pairwise,
+    one_way_anova,
+    ordered_models,
+    ordered_tasks,
+    two_way_anova,
+)
+from swarmcomm.config import ConfigError
+
+__all__ = ["analyze", "analyze_frame", "load_reference", "render_markdown", "render_html",
+           "TABLE_COLUMNS"]
+
+PathLike = str | os.PathLike
+
+#: Columns of every table :func:`analyze_frame` returns (and writes to ``tables/NAME.csv``).
+TABLE_COLUMNS: dict[str, list[str]] = {
+    "trials": ["task", "rows", "done", "left_out", "left_out_by_status", "other_n_top",
+               "factors", "skipped_columns", "metrics"],
+    "descriptive": ["task", "metric", "model", "n", "mean", "sd", "median", "ref_mean", "ref_sd"],
+    "anova": ["task", "metric", "n", "k", "F", "df_between", "df_within", "p", "eta_sq", "mse",
+              "significant"],
+    "lsd": ["task", "metric", "model_a", "model_b", "mean_a", "mean_b", "n_a", "n_b", "diff",
+            "se", "t", "df", "p", "significant"],
+    "two_way": ["task", "metric", "factor", "n", "n_models", "n_levels", "F_interaction",
+                "df_interaction", "df_resid", "p_interaction", "partial_eta_sq_interaction",
+                "F_factor", "df_factor", "p_factor", "partial_eta_sq_factor", "F_model",
+                "p_model", "note"],
+    "n_top": ["task", "metric", "levels", "n", "F", "df_between", "df_within", "p", "eta_sq",
+              "significant", "means", "note"],
+    "recommendation": ["task", "metric", "best", "best_mean", "best_n", "runner_up",
+                       "runner_up_mean", "runner_up_n", "diff", "t", "df", "p", "omnibus_F",
+                       "omnibus_p", "omnibus_significant", "significant", "note"],
+    "figures": ["task", "metric", "factor", "path", "n", "left_out"],
+}
+
+_REQUIRED_COLUMNS = ("task", "model", "status")
+_REFERENCE_COLUMNS = ("task", "metric", "model", "mean", "sd")
+_TOPO = "topological"
+
+# A report is a list of blocks: ("h", level, text), ("p", text), ("table", frame of str),
+# ("img", relative path, caption, alt text).
+Block = tuple
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+def _check_options(n_top: int, alpha: float) -> None:
+    """Reject an alpha outside (0, 1) or an n_top that is not a positive integer."""
+    if not isinstance(alpha, int | float) or not 0.0 < float(alpha) < 1.0:
+        raise ConfigError(f"alpha must lie strictly between 0 and 1, got {alpha!r}", "alpha")
+    if isinstance(n_top, bool) or not isinstance(n_top, int | np.integer) or n_top < 1:
+        raise ConfigError(f"n_top must be a positive integer, got {n_top!r}", "n_top")
+
+
+def load_reference(path: PathLike) -> pd.DataFrame:
+    """Read a table of reference values (CSV with columns task, metric, model, mean, sd).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        CSV file; ``sd`` may be empty, other columns are ignored.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``task, metric, model, ref_mean, ref_sd``.
+
+    Raises
+    ------
+    swarmcomm.config.ConfigError
+        The file is missing or unreadable, lacks a column, has a non-numeric mean or sd, or
+        repeats a (task, metric, model).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"reference file not found: {p}", "reference")
+    try:
+        ref = pd.read_csv(p, dtype={"task": str, "metric": str, "model": str})
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        raise ConfigError(f"reference file {p} is not a readable CSV: {exc}", "reference") from exc
+    missing = [c for c in _REFERENCE_COLUMNS if c not in ref.columns]
+    if missing:
+        raise ConfigError(f"reference file {p} lacks column(s): {', '.join(missing)} "
+                          f"(needs {', '.join(_REFERENCE_COLUMNS)})", "reference")
+    out = ref[list(_REFERENCE_COLUMNS)].copy()
+    for col in ("mean", "sd"):
+        num = pd.to_numeric(out[col], errors="coerce")
+        bad = num.isna() if col == "mean" else num.isna() & out[col].notna()
+        if bad.any():
+            line = int(np.flatnonzero(bad.to_numpy())[0]) + 2
+            raise ConfigError(f"reference file {p}, line {line}: column {col!r} must be a "
+                              "number", "reference")
+        out[col] = num.astype(float)
+    for col in ("task", "metric", "model"):
+        out[col] = out[col].astype(str).str.strip()
+    dup = out.duplicated(["task", "metric", "model"])
+    if dup.any():
+        r = out[dup].iloc[0]
+        raise ConfigError(f"reference file {p} repeats task={r.task}, metric={r.metric}, "
+                          f"model={r.model}", "reference")
+    return out.rename(columns={"mean": "ref_mean", "sd": "ref_sd"})
+
+
+def _prepare(df: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
+    """Check the required columns; coerce metrics to float (non-finite -> NaN)."""
+    if not isinstance(df, pd.DataFrame):
+        raise ConfigError(f"results must be a pandas DataFrame, got {type(df).__name__}")
+    missing = [c for c in _REQUIRED_COLUMNS if c not in df.columns]
+    if missing:
+        raise ConfigError(f"results table lacks column(s): {', '.join(missing)}")
+    frame = df.copy()
+    for col in ("task", "model", "status"):
+        frame[col] = frame[col].astype(str)
+    if "n_top" not in frame.columns:
+        frame["n_top"] = np.nan
+    frame["n_top"] = pd.to_numeric(frame["n_top"], errors="coerce")
+    for m in metrics:
+        if m in frame.columns:
+            values = pd.to_numeric(frame[m], errors="coerce").astype(float)
+            frame[m] = values.where(np.isfinite(values))
+    return frame
+
+
+# --------------------------------------------------------------------------- formatting
+
+
+def _fmt(x: object, digits: int = 4) -> str:
+    """Format a number for the report (NaN -> 'NaN', integers without a decimal point)."""
+    if x is None:
+        return "NaN"
+    if isinstance(x, bool | np.bool_):
+        return "yes" if x else "no"
+    if isinstance(x, int | np.integer):
+        return str(int(x))
+    if isinstance(x, float | np.floating):
+        if math.isnan(x):
+            return "NaN"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        if float(x).is_integer() and abs(x) < 1e9:
+            return str(int(x))
+        return f"{x:.{digits}g}"
+    return str(x)
+
+
+def _fmt_p(p: float) -> str:
+    """Format a p-value (two significant digits, 'NaN' when undefined)."""
+    if p is None or not math.isfinite(p):
+        return "NaN"
+    return "< 1e-16" if p < 1e-16 else f"{p:.2g}"
+
+
+def _level_label(value: object) -> str:
+    """Label of a factor level (50.0 -> '50', 0.08 -> '0.08')."""
+    if isinstance(value, float | np.floating) and float(value).is_integer():
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return f"{value:g}"
+    return str(value)
+
+
+def _slug(text: str) -> str:
+    """A file-name-safe version of ``text``."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "x"
+
+
+def _sorted_levels(values: pd.Series) -> list[object]:
+    """The distinct non-null values of a column, sorted (numerically when possible)."""
+    levels = values.dropna().unique().tolist()
+    try:
+        return sorted(levels)
+    except TypeError:
+        return sorted(levels, key=str)
+
+
+def _counts_text(groups: np.ndarray, models: Sequence[str]) -> str:
+    """'metric 80, visual 80, ...' for the models present in ``groups``."""
+    names, counts = np.unique(groups, return_counts=True)
+    by = dict(zip(names.tolist(), counts.tolist(), strict=True))
+    return ", ".join(f"{m} {by[m]}" for m in models if m in by)
+
+
+def _table(frame: pd.DataFrame, columns: dict[str, str]) -> Block:
+    """A table block: the chosen columns of ``frame``, renamed and formatted."""
+    out = pd.DataFrame({label: [_fmt(v) for v in frame[col]] for col, label in columns.items()})
+    return ("table", out)
+
+
+# --------------------------------------------------------------------------- accumulation
+
+
+@dataclass
+class _Context:
+    """Options and shared state of one analysis run."""
+
+    out_dir: Path
+    n_top: int
+    alpha: float
+    metrics: list[str]
+    excluded: list[str]
+    reference: pd.DataFrame | None
+    models: list[str]
+    colors: dict[str, str]
+    rows: dict[str, list[dict]] = field(default_factory=lambda: defaultdict(list))
+    primary: dict[str, tuple[pd.DataFrame, OneWayResult]] = field(default_factory=dict)
+
+    def add(self, table: str, row: dict) -> None:
+        """Append one row to a result table."""
+        self.rows[table].append(row)
+
+    def tables(self) -> dict[str, pd.DataFrame]:
+        """Return every result table as a DataFrame with its documented columns."""
+        return {name: pd.DataFrame(self.rows.get(name, []), columns=cols)
+                for name, cols in TABLE_COLUMNS.items()}
+
+
+def _significant(p: float, alpha: float) -> bool:
+    return bool(math.isfinite(p) and p < alpha)
+
+
+# --------------------------------------------------------------------------- per metric
+
+
+def _descriptive(task: str, metric: str, y: np.ndarray, g: np.ndarray,
+                 ctx: _Context) -> pd.DataFrame:
+    """Descriptives per model with the reference values beside them."""
+    desc = describe_by_model(y, g, ctx.models)
+    desc.insert(0, "metric", metric)
+    desc.insert(0, "task", task)
+    if ctx.reference is not None:
+        desc = desc.merge(ctx.reference, on=["task", "metric", "model"], how="left")
+    else:
+        desc["ref_mean"] = np.nan
+        desc["ref_sd"] = np.nan
+    for row in desc.to_dict("records"):
+        ctx.add("descriptive", row)
+    return desc
+
+
+def _descriptive_block(desc: pd.DataFrame, with_ref: bool) -> Block:
+    cells = {
+        "model": desc["model"].tolist(),
+        "n": [_fmt(v) for v in desc["n"]],
+        "mean (SD)": [f"{_fmt(m)} ({_fmt(s)})" for m, s in zip(desc["mean"], desc["sd"],
+                                                              strict=True)],
+        "median": [_fmt(v) for v in desc["median"]],
+    }
+    if with_ref:
+        cells["reference mean (SD)"] = [
+            "" if math.isnan(m) else f"{_fmt(m)} ({_fmt(s)})"
+            for m, s in zip(desc["ref_mean"], desc["ref_sd"], strict=True)]
+    return ("table", pd.DataFrame(cells))
+
+
+def _anova_text(aov: OneWayResult, alpha: float, what: str) -> str:
+    verdict = ("significant" if _significant(aov.p, alpha) else "not significant") + \
+        f" at alpha = {_fmt(alpha)}"
+    if not math.isfinite(aov.F):
+        verdict = "undefined (fewer than two groups, no residual df or zero variance)"
+    p_text = _fmt_p(aov.p)
+    p_text = f"p {p_text}" if p_text.startswith("<") else f"p = {p_text}"
+    return (f"One-way ANOVA of {what}: F({_fmt(aov.df_between)}, {_fmt(aov.df_within)}) = "
+            f"{_fmt(aov.F)}, {p_text}, eta squared = {_fmt(aov.eta_sq, 3)}; "
+            f"{verdict}.")
+
+
+def _one_way(task: str, metric: str, y: np.ndarray, g: np.ndarray,
+             ctx: _Context) -> tuple[OneWayResult, list[Block]]:
+    """One-way ANOVA of the model and, where it is significant, Fisher's LSD."""
+    aov = one_way_anova(y, g)
+    sig = _significant(aov.p, ctx.alpha)
+    ctx.add("anova", {"task": task, "metric": metric, **aov.as_dict(), "significant": sig})
+    blocks: list[Block] = [("p", _anova_text(aov, ctx.alpha, "the communication model"))]
+    if not sig:
+        blocks.append(("p", "Fisher's LSD not run: the omnibus F test is not significant."))
+        return aov, blocks
+    lsd = lsd_pairwise(y, g, aov.mse, aov.df_within, ctx.models)
+    lsd.insert(0, "metric", metric)
+    lsd.insert(0, "task", task)
+    lsd["significant"] = [_significant(p, ctx.alpha) for p in lsd["p"]]
+    for row in lsd.to_dict("records"):
+        ctx.add("lsd", row)
+    blocks.append(("p", f"Fisher's LSD on the pooled error term (MSE = {_fmt(aov.mse)}, "
+                        f"df = {_fmt(aov.df_within)}):"))
+    blocks.append(_table(lsd, {"model_a": "model A", "model_b": "model B", "diff": "A - B",
+                               "t": "t", "df": "df", "p": "p", "significant": "significant"}))
+    return aov, blocks
+
+
+def _two_way(task: str, metric: str, sub: pd.DataFrame, factors: Sequence[str],
+             ctx: _Context) -> list[Block]:
+    """A model x factor two-way ANOVA for each factor of the task."""
+    if not factors:
+        return [("p", "No extra factor varies in this task: no two-way ANOVA.")]
+    rows = []
+    for f in factors:
+        part = sub[sub[f].notna()]
+        res = two_way_anova(part[metric].to_numpy(float), part["model"].to_numpy(),
+                            part[f].to_numpy())
+        row = {"task": task, "metric": metric, "factor": f, **res}
+        ctx.add("two_way", row)
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    return [("p", "Model x factor two-way ANOVA (type II, factor categorical), interaction term:"),
+            _table(frame, {"factor": "factor", "F_interaction": "F", "df_interaction": "df",
+                           "df_resid": "df resid", "p_interaction": "p",
+                           "partial_eta_sq_interaction": "partial eta sq",
+                           "p_factor": "p (factor)", "note": "note"})]
+
+
+def _n_top_test(task: str, metric: str, done: pd.DataFrame, ctx: _Context) -> list[Block]:
+    """Does n_top change the topological results? One-way ANOVA over the n_top levels."""
+    topo = done[(done["model"] == _TOPO) & done[metric].notna() & done["n_top"].notna()]
+    if topo.empty:
+        return []
+    y = topo[metric].to_numpy(float)
+    aov = one_way_anova(y, topo["n_top"].to_numpy(float))
+    means = topo.groupby("n_top")[metric].mean()
+    means_text = "; ".join(f"{_level_label(k)}: {_fmt(v)}" for k, v in means.items())
+    level_text = ", ".join(_level_label(v) for v in means.index)
+    note = "" if aov.k >= 2 else "a single n_top level: nothing to compare"
+    ctx.add("n_top", {"task": task, "metric": metric, "levels": level_text, "n": aov.n,
+                      "F": aov.F, "df_between": aov.df_between, "df_within": aov.df_within,
+                      "p": aov.p, "eta_sq": aov.eta_sq,
+                      "significant": _significant(aov.p, ctx.alpha), "means": means_text,
+                      "note": note})
+    text = _anova_text(aov, ctx.alpha, f"n_top ({level_text}) among {aov.n} topological trials")
+    return [("p", f"{text} Means by n_top: {means_text}.")]
+
+
+def _metric_figures(task: str, metric: str, sub: pd.DataFrame, factors: Sequence[str],
+                    left: str, ctx: _Context) -> list[Block]:
+    """The overall box plot and one box-plot figure per factor; caption with trial counts."""
+    models = [m for m in ctx.models if m in set(sub["model"])]
+    by_model = {m: grp[metric].to_numpy(float) for m, grp in sub.groupby("model")}
+    name = f"{_slug(task)}__{_slug(metric)}"
+    rel = f"figures/{name}__all.png"
+    plots.plot_overall([by_model[m] for m in models], models, ctx.colors,
+                       f"{task}: {metric} by model (n = {len(sub)})", metric, ctx.out_dir / rel)
+    caption = (f"{task}, {metric} by model: {len(sub)} trials "
+               f"({_counts_text(sub['model'].to_numpy(str), models)}). Left out: {left}.")
+    ctx.add("figures", {"task": task, "metric": metric, "factor": "", "path": rel,
+                        "n": len(sub), "left_out": left})
+    blocks: list[Block] = [("img", rel, caption, f"{task} {metric} by model")]
+    for f in factors:
+        blocks.append(_factor_figure(task, metric, sub, f, models, left, ctx))
+    return blocks
+
+
+def _factor_figure(task: str, metric: str, sub: pd.DataFrame, factor: str,
+                   models: Sequence[str], left: str, ctx: _Context) -> Block:
+    """One figure: the metric by model, one panel per level of ``factor``."""
+    part = sub[sub[factor].notna()]
+    panels = []
+    for level in _sorted_levels(part[factor]):
+        cell = part[part[factor] == level]
+        groups = {m: g[metric].to_numpy(float) for m, g in cell.groupby("model")}
+        panels.append((f"{factor} = {_level_label(level)} (n = {len(cell)})",
+                       [groups.get(m, np.zeros(0)) for m in models]))
+    rel = f"figures/{_slug(task)}__{_slug(metric)}__by_{_slug(factor)}.png"
+    plots.plot_by_factor(panels, models, ctx.colors,
+                         f"{task}: {metric} by model and {factor} (n = {len(part)})", metric,
+                         ctx.out_dir / rel)
+    extra = len(sub) - len(part)
+    more = f"; {extra} trials without a value of {factor}" if extra else ""
+    caption = (f"{task}, {metric} by model, one panel per level of {factor}: {len(part)} trials. "
+               f"Left out: {left}{more}.")
+    ctx.add("figures", {"task": task, "metric": metric, "factor": factor, "path": rel,
+                        "n": len(part), "left_out": left + more})
+    return ("img", rel, caption, f"{task} {metric} by model and {factor}")
+
+
+def _analyse_metric(task: str, metric: str, comp: pd.DataFrame, done: pd.DataFrame,
+                    factors: Sequence[str], left: str, ctx: _Context) -> list[Block]:
+    """Every statistic and figure of one task x metric."""
+    sub = comp[comp[metric].notna()]
+    missing = len(comp) - len(sub)
+    left_metric = left + (f"; {missing} finished trials without a value" if missing else "")
+    blocks: list[Block] = [("h", 3, f"{task}: {metric}")]
+    if sub.empty:
+        return blocks + [("p", f"No value of {metric} among the compared trials.")]
+    y, g = sub[metric].to_numpy(float), sub["model"].to_numpy(str)
+    desc = _descriptive(task, metric, y, g, ctx)
+    blocks.append(("p", f"{len(sub)} trials ({_counts_text(g, ctx.models)}); left out: "
+                        f"{left_metric}."))
+    blocks.append(_descriptive_block(desc, ctx.reference is not None))
+    aov, one = _one_way(task, metric, y, g, ctx)
+    ctx.primary[f"{task}\x00{metric}"] = (desc, aov)
+    blocks += one
+    blocks += _two_way(task, metric, sub, factors, ctx)
+    blocks += _n_top_test(task, metric, done, ctx)
+    blocks += _metric_figures(task, metric, sub, factors, left_metric, ctx)
+    return blocks
+
+
+# --------------------------------------------------------------------------- per task
+
+
+def _left_out_text(n_failed: int, by_status: str, other_n_top: int, n_top: int) -> str:
+    parts = [f"{n_failed} unfinished trials" + (f" ({by_status})" if by_status else "")]
+    if other_n_top:
+        parts.append(f"{other_n_top} topological trials at n_top != {n_top}")
+    return ", ".join(parts)
+
+
+def _analyse_task(rows: pd.DataFrame, task: str, ctx: _Context) -> list[Block]:
+    """Every metric of one task, with the task's trial counts."""
+    done = rows[rows["status"] == "done"]
+    failed = rows[rows["status"] != "done"]
+    by_status = ", ".join(f"{s}: {c}" for s, c in failed["status"].value_counts().items())
+    factors, skipped = detect_factors(done, ctx.excluded)
+    other = (done["model"] == _TOPO) & done["n_top"].notna() & (done["n_top"] != ctx.n_top)
+    comp = done[~other]
+    metrics = [m for m in ctx.metrics if m in done.columns and done[m].notna().any()]
+    ctx.add("trials", {"task": task, "rows": len(rows), "done": len(done),
+                       "left_out": len(failed), "left_out_by_status": by_status,
+                       "other_n_top": int(other.sum()), "factors": ", ".join(factors),
+                       "skipped_columns": ", ".join(skipped), "metrics": ", ".join(metrics)})
+    left = _left_out_text(len(failed), by_status, int(other.sum()), ctx.n_top)
+    blocks: list[Block] = [("h", 2, f"Task: {task}"), ("p", _task_summary(
+        rows, done, failed, factors, skipped, metrics, int(other.sum()), ctx))]
+    if done.empty:
+        return blocks + [("p", "No finished trial: nothing to analyse.")]
+    for metric in metrics:
+        blocks += _analyse_metric(task, metric, comp, done, factors, left, ctx)
+    return blocks
+
+
+def _task_summary(rows: pd.DataFrame, done: pd.DataFrame, failed: pd.DataFrame,
+                  factors: Sequence[str], skipped: Sequence[str], metrics: Sequence[str],
+                  other_n_top: int, ctx: _Context) -> str:
+    levels = ", ".join(f"{f} ({', '.join(_level_label(v) for v in _sorted_levels(done[f]))})"
+                       for f in factors) or "none"
+    text = (f"{len(rows)} trials, {len(done)} finished and analysed, {len(failed)} left out "
+            f"(not finished). Model comparisons use the topological model at n_top = "
+            f"{ctx.n_top}" + (f" ({other_n_top} topological trials at other n_top are used "
+                              "only in the n_top test)" if other_n_top else "") +
+            f". Factors: {levels}. Metrics: {', '.join(metrics) or 'none'}.")
+    if skipped:
+        text += f" Varying columns not treated as factors (too many values): {', '.join(skipped)}."
+    return text
+
+
+# --------------------------------------------------------------------------- recommendation
+
+
+def _recommend(task: str, desc: pd.DataFrame, aov: OneWayResult, ctx: _Context) -> dict:
+    """Best model on the primary metric, the runner-up and the LSD test between them."""
+    ranked = desc.sort_values("mean", ascending=False, kind="stable").reset_index(drop=True)
+    best = ranked.iloc[0]
+    row = {"task": task, "metric": PRIMARY_METRICS[task], "best": best["model"],
+           "best_mean": best["mean"], "best_n": int(best["n"]), "runner_up": None,
+           "runner_up_mean": math.nan, "runner_up_n": 0, "diff": math.nan, "t": math.nan,
+           "df": aov.df_within, "p": math.nan, "omnibus_F": aov.F, "omnibus_p": aov.p,
+           "omnibus_significant": _significant(aov.p, ctx.alpha)}
+    if len(ranked) < 2:
+        return row | {"significant": False, "note": "a single model: nothing to compare"}
+    second = ranked.iloc[1]
+    t, p = lsd_pair(best["mean"], best["n"], second["mean"], second["n"], aov.mse,
+                    aov.df_within)
+    row.update(runner_up=second["model"], runner_up_mean=second["mean"],
+               runner_up_n=int(second["n"]), diff=best["mean"] - second["mean"], t=t, p=p)
+    note = "" if row["omnibus_significant"] else (
+        f"omnibus F not significant at alpha = {_fmt(ctx.alpha)}: unprotected LSD"
+        if math.isfinite(aov.F) else "omnibus F undefined (zero variance or no residual df)")
+    return row | {"significant": row["omnibus_significant"] and _significant(p, ctx.alpha),
+                  "note": note}
+
+
+def _recommendations(tasks: Sequence[str], ctx: _Context) -> list[Block]:
+    """The recommendation table and the list of tasks it skips."""
+    skipped = []
+    for task in tasks:
+        key = f"{task}\x00{PRIMARY_METRICS.get(task, '')}"
+        if task not in PRIMARY_METRICS or key not in ctx.primary:
+            skipped.append(task if task not in PRIMARY_METRICS else
+                           f"{task} ({PRIMARY_METRICS[task]} not recorded)")
+            continue
+        ctx.add("recommendation", _recommend(task, *ctx.primary[key], ctx))
+    rec = pd.DataFrame(ctx.rows.get("recommendation", []),
+                       columns=TABLE_COLUMNS["recommendation"])
+    blocks: list[Block] = [("h", 2, "Recommendation"), (
+        "p", "Per task, the best model on its primary metric (higher is better), the runner-up "
+             "and Fisher's LSD test of their difference on the one-way ANOVA's pooled error "
+             "term. The LSD p-value is given even when the omnibus F test is not significant; "
+             "the note flags it.")]
+    if not rec.empty:
+        blocks.append(_table(rec, {"task": "task", "metric": "metric", "best": "best",
+                                   "best_mean": "best mean",
+                                   "runner_up": "runner-up", "runner_up_mean": "runner-up mean", "diff": "difference",
+                                   "p": "LSD p", "significant": "significant",
+                                   "note": "note"}))
+    if skipped:
+        blocks.append(("p", f"Not ranked (no primary metric): {', '.join(skipped)}."))
+    return blocks
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+def _md_cell(text: str) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: Sequence[Block]) -> str:
+    """Render report blocks as GitHub-flavoured Markdown."""
+    out: list[str] = []
+    for block in blocks:
+        kind = block[0]
+        if kind == "h":
+            out.append("#" * block[1] + " " + block[2])
+        elif kind == "p":
+            out.append(block[1])
+        elif kind == "table":
+            t: pd.DataFrame = block[1]
+            lines = ["| " + " | ".join(_md_cell(c) for c in t.columns) + " |",
+                     "|" + "|".join("---" for _ in t.columns) + "|"]
+            lines += ["| " + " | ".join(_md_cell(v) for v in r) + " |"
+                      for r in t.itertuples(index=False)]
+            out.append("\n".join(lines))
+        elif kind == "img":
+            out.append(f"![{_md_cell(block[3])}]({block[1]})\n\n*{block[2]}*")
+    return "\n\n".join(out) + "\n"
+
+
+_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;font-size:14px}"
+        "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;"
+        "padding:2px 6px;text-align:right}th{background:#f2f2f2}"
+        "figure{display:inline-block;margin:0.5em}figcaption{font-size:12px;color:#444;"
+        "max-width:640px}")
+
+
+def render_html(blocks: Sequence[Block], title: str) -> str:
+    """Render report blocks as a standalone HTML page (figures linked, not embedded)."""
+    esc = html.escape
+    out = [f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{esc(title)}</title>"
+           f"<style>{_CSS}</style></head><body>"]
+    for block in blocks:
+        kind = block[0]
+        if kind == "h":
+            out.append(f"<h{block[1]}>{esc(block[2])}</h{block[1]}>")
+        elif kind == "p":
+            out.append(f"<p>{esc(block[1])}</p>")
+        elif kind == "table":
+            t: pd.DataFrame = block[1]
+            head = "".join(f"<th>{esc(str(c))}</th>" for c in t.columns)
+            body = "".join("<tr>" + "".join(f"<td>{esc(str(v))}</td>" for v in r) + "</tr>"
+                           for r in t.itertuples(index=False))
+            out.append(f"<table><tr>{head}</tr>{body}</table>")
+        elif kind == "img":
+            out.append(f"<figure><img src='{esc(block[1])}' alt='{esc(block[3])}'>"
+                       f"<figcaption>{esc(block[2])}</figcaption></figure>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+# --------------------------------------------------------------------------- entry points
+
+
+def _header(frame: pd.DataFrame, ctx: _Context, reference: PathLike | None) -> list[Block]:
+    done = int((frame["status"] == "done").sum())
+    ref = f"; reference values from {reference}" if reference is not None else ""
+    text = (f"{len(frame)} trials, {done} finished and analysed, {len(frame) - done} left out "
+            f"(not finished). Settings: n_top = {ctx.n_top} for the topological model in model "
+            f"comparisons, alpha = {_fmt(ctx.alpha)}{ref}. Figures are box plots (box: "
+            "quartiles, line: median, whiskers: 1.5 IQR, dots: outliers); each caption gives "
+            "the trials it rests on. Tables are in tables/*.csv.")
+    blocks: list[Block] = [("h", 1, "swarmcomm analysis report"), ("p", text)]
+    absent = [m for m in ctx.metrics if m not in frame.columns]
+    if absent:
+        blocks.append(("p", f"Metrics not in the results table: {', '.join(absent)}."))
+    if ctx.reference is not None:
+        keys = set(zip(frame["task"], frame["model"], strict=True))
+        unmatched = sum((t, m) not in keys for t, m in zip(ctx.reference["task"],
+                                                            ctx.reference["model"], strict=True))
+        if unmatched:
+            blocks.append(("p", f"{unmatched} reference rows name a task/model pair absent from "
+                                "the results and are not shown."))
+    return blocks
+
+
+def _trials_block(ctx: _Context) -> list[Block]:
+    trials = pd.DataFrame(ctx.rows.get("trials", []), columns=TABLE_COLUMNS["trials"])
+    return [("h", 2, "Trials"), _table(trials, {
+        "task": "task", "rows": "trials", "done": "analysed", "left_out": "left out",
+        "left_out_by_status": "left out by status", "other_n_top": "topological, other n_top",
+        "factors": "factors"})]
+
+
+def _write(out_dir: Path, blocks: Sequence[Block], tables: dict[str, pd.DataFrame]) -> None:
+    (out_dir / "tables").mkdir(parents=True, exist_ok=True)
+    for name, table in tables.items():
+        table.to_csv(out_dir / "tables" / f"{name}.csv", index=False)
+    (out_dir / "report.md").write_text(render_markdown(blocks), encoding="utf-8")
+    (out_dir / "report.html").write_text(render_html(blocks, "swarmcomm analysis report"),
+                                         encoding="utf-8")
+
+
+def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
+                  reference: PathLike | None = None,
+                  metrics: Sequence[str] | None = None) -> dict[str, pd.DataFrame]:
+    """Analyse a results table and write the report folder.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        One row per trial: ``task``, ``model``, ``status`` (required), ``n_top`` and the other
+        meta columns, factor columns and metric columns (see the module docstring).
+    out_dir : str or os.PathLike
+        Folder to write ``report.md``, ``report.html``, ``figures/*.png`` and
+        ``tables/*.csv`` into (created if needed; existing files of the same name are
+        replaced).
+    n_top : int
+        The topological model's n_top used in model comparisons (SPEC 2: reported at 7).
+    alpha : float
+        Significance level, in (0, 1).
+    reference : str or os.PathLike, optional
+        CSV of reference values (task, metric, model, mean, sd), shown beside ours.
+    metrics : sequence of str, optional
+        Metric columns to analyse; default :data:`~swarmcomm.analysis.stats.DEFAULT_METRICS`.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        The tables ``trials, descriptive, anova, lsd, two_way, n_top, recommendation,
+        figures`` (columns in :data:`TABLE_COLUMNS`), also written to ``tables/NAME.csv``.
+
+    Raises
+    ------
+    swarmcomm.config.ConfigError
+        ``alpha`` outside (0, 1), ``n_top`` not a positive integer, a bad reference file or a
+        results table without the required columns.
+    """
+    _check_options(n_top, alpha)
+    metric_list = list(DEFAULT_METRICS if metrics is None else
+                       [metrics] if isinstance(metrics, str) else metrics)
+    ref = load_reference(reference) if reference is not None else None
+    frame = _prepare(df, metric_list)
+    models = ordered_models(frame["model"].unique().tolist())
+    ctx = _Context(out_dir=Path(out_dir), n_top=int(n_top), alpha=float(alpha),
+                   metrics=[m for m in metric_list if m not in META_COLUMNS],
+                   excluded=sorted(set(metric_list) | set(DEFAULT_METRICS)), reference=ref,
+                   models=models, colors=plots.model_colors(models))
+    ctx.out_dir.mkdir(parents=True, exist_ok=True)
+    tasks = ordered_tasks(frame["task"].unique().tolist())
+    body: list[Block] = []
+    for task in tasks:
+        body += _analyse_task(frame[frame["task"] == task], task, ctx)
+    head = _header(frame, ctx, reference) + _trials_block(ctx) + _recommendations(tasks, ctx)
+    tables = ctx.tables()
+    _write(ctx.out_dir, head + body, tables)
+    return tables
+
+
+def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
+            reference: PathLike | None = None,
+            metrics: Sequence[str] | None = None) -> dict[str, pd.DataFrame]:
+    """Analyse a campaign's results database into a report folder.
+
+    Reads the database with :func:`swarmcomm.campaign.store.load_results` and calls
+    :func:`analyze_frame`.
+
+    Parameters
+    ----------
+    db_path : str or os.PathLike
+        The campaign's SQLite results database.
+    out_dir, n_top, alpha, reference, metrics
+        As in :func:`analyze_frame`.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        As :func:`analyze_frame`.
+
+    Raises
+    ------
+    swarmcomm.config.ConfigError
+        A missing or invalid database, or any error of :func:`analyze_frame`.
+    """
+    _check_options(n_top, alpha)
+    path = Path(db_path)
+    if not path.is_file():
+        raise ConfigError(f"results database not found: {path}", "results")
+    if reference is not None:
+        load_reference(reference)  # fail before reading a large database
+    from swarmcomm.campaign.store import load_results
+
+    frame = load_results(path)
+    return analyze_frame(frame, out_dir, n_top=n_top, alpha=alpha, reference=reference,
+                         metrics=metrics)

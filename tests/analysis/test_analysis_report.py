@@ -1,0 +1,226 @@
+"""The analysis report from synthetic campaign-shaped results (swarmcomm.analysis.report)."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from PIL import Image
+
+from swarmcomm.analysis import analyze_frame
+from swarmcomm.analysis.report import TABLE_COLUMNS, load_reference
+from swarmcomm.config import ConfigError
+
+PLANTED = {"targets": "visual", "goal": "metric", "rally": "delaunay", "disperse": "topological",
+           "avoid": "visual", "follow": "metric"}
+
+
+@pytest.fixture(scope="module")
+def campaign(campaign_factory):
+    frame = campaign_factory(replicates=2, seed=1)
+    # a user task without a primary metric, and a task whose every trial failed
+    extra = frame[frame["task"] == "avoid"].copy()
+    extra["task"] = "mytask"
+    dead = frame[frame["task"] == "follow"].head(5).copy()
+    dead["task"], dead["status"] = "broken", "failed"
+    return pd.concat([frame, extra, dead], ignore_index=True)
+
+
+@pytest.fixture(scope="module")
+def report(campaign, tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    return out, analyze_frame(campaign, out)
+
+
+def test_planted_model_is_recommended_and_significant(report):
+    _, tables = report
+    rec = tables["recommendation"].set_index("task")
+    assert set(rec.index) == set(PLANTED)  # mytask and broken have no primary metric
+    for task, model in PLANTED.items():
+        row = rec.loc[task]
+        assert row["best"] == model
+        assert row["diff"] > 2 and row["t"] > 0
+        assert row["p"] < 1e-3 and row["omnibus_significant"] and row["significant"]
+    anova = tables["anova"].set_index(["task", "metric"])
+    lsd = tables["lsd"]
+    for task, model in PLANTED.items():
+        metric = rec.loc[task, "metric"]
+        assert anova.loc[(task, metric), "significant"]
+        pairs = lsd[(lsd["task"] == task) & (lsd["metric"] == metric)]
+        assert len(pairs) == 6
+        for r in pairs.itertuples():
+            if model in (r.model_a, r.model_b):
+                sign = 1 if r.model_a == model else -1
+                assert sign * r.diff > 0 and sign * r.t > 0 and r.p < 0.05
+
+
+def test_failed_rows_and_n_top_restriction_are_reported(report, campaign):
+    out, tables = report
+    trials = tables["trials"].set_index("task")
+    for task, rows in campaign.groupby("task"):
+        n_failed = int((rows["status"] != "done").sum())
+        assert trials.loc[task, "left_out"] == n_failed
+        assert trials.loc[task, "done"] == len(rows) - n_failed
+    desc = tables["descriptive"]
+    done = campaign[campaign["status"] == "done"]
+    sel = desc[(desc["task"] == "targets") & (desc["metric"] == "PF")].set_index("model")
+    topo = done[(done["task"] == "targets") & (done["model"] == "topological")]
+    assert sel.loc["topological", "n"] == int((topo["n_top"] == 7).sum())
+    assert sel.loc["metric", "n"] == int(((done["task"] == "targets")
+                                          & (done["model"] == "metric")).sum())
+    text = (out / "report.md").read_text()
+    n_failed = int((campaign[campaign["task"] == "targets"]["status"] != "done").sum())
+    assert f"{n_failed} unfinished trials" in text
+    assert "No finished trial" in text  # the task whose every trial failed
+
+
+def test_factors_metrics_and_tables(report):
+    out, tables = report
+    trials = tables["trials"].set_index("task")
+    assert trials.loc["targets", "factors"] == "N, r_r, N_o, N_t"
+    assert trials.loc["avoid", "factors"] == "N, r_r"
+    assert trials.loc["goal", "metrics"] == "NCC, L, SCC, PR, DINF, I, POL"
+    two = tables["two_way"]
+    assert set(two[two["task"] == "rally"]["factor"]) == {"N", "r_r", "p_i", "g"}
+    assert two["F_interaction"].notna().all()
+    assert (two["df_interaction"] == 3).all()
+    # NCC has a planted N main effect
+    ncc_n = two[(two["metric"] == "NCC") & (two["factor"] == "N")]
+    assert (ncc_n["p_factor"] < 1e-3).all()
+    for name, columns in TABLE_COLUMNS.items():
+        assert list(tables[name].columns) == columns
+        assert list(pd.read_csv(out / "tables" / f"{name}.csv").columns) == columns
+
+
+def test_report_renders_with_nontrivial_figures(report):
+    out, tables = report
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    assert md.startswith("# swarmcomm analysis report") and "<table>" in html
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert len(links) == len(tables["figures"]) > 50
+    assert set(links) == set(tables["figures"]["path"])
+    assert set(re.findall(r"<img src='([^']+)'", html)) == set(links)
+    for rel in links:
+        path = out / rel
+        assert path.is_file() and path.stat().st_size > 2048, rel
+        with Image.open(path) as im:
+            assert im.format == "PNG"
+            lo, hi = zip(*im.convert("RGB").getextrema())
+            assert min(h - lo_ for lo_, h in zip(lo, hi)) > 50, f"{rel} is nearly one colour"
+    assert len(list((out / "figures").glob("*.png"))) == len(links)
+    fig = tables["figures"]
+    overall = fig[(fig["task"] == "targets") & (fig["metric"] == "PF") & (fig["factor"] == "")]
+    assert overall["n"].iloc[0] == tables["descriptive"].query(
+        "task == 'targets' and metric == 'PF'")["n"].sum()
+    assert f"{overall['n'].iloc[0]} trials" in md
+
+
+def test_n_top_effect_detected(campaign_factory, tmp_path):
+    frame = campaign_factory(replicates=3, seed=5, tasks=["avoid"], n_top_slope=2.0)
+    tables = analyze_frame(frame, tmp_path, metrics=["D", "NCC"])
+    nt = tables["n_top"].set_index("metric")
+    assert nt.loc["D", "levels"] == "5, 6, 7, 8"
+    assert nt.loc["D", "significant"] and nt.loc["D", "df_between"] == 3
+    assert not nt.loc["NCC", "significant"] or nt.loc["NCC", "p"] > 1e-4
+    assert set(tables["figures"]["metric"]) == {"D", "NCC"}
+
+
+def test_no_effect_recommendation_is_flagged(campaign_factory, tmp_path):
+    frame = campaign_factory(replicates=2, seed=11, tasks=["follow", "avoid"], effects={})
+    tables = analyze_frame(frame, tmp_path, alpha=0.001, metrics=["D", "SSTK"])
+    rec = tables["recommendation"]
+    assert len(rec) == 2 and rec["p"].notna().all()
+    for r in rec.itertuples():
+        if not r.omnibus_significant:
+            assert "not significant" in r.note and not r.significant
+    assert not rec["omnibus_significant"].all()
+    skipped_lsd = tables["anova"][~tables["anova"]["significant"]]
+    lsd_keys = set(zip(tables["lsd"]["task"], tables["lsd"]["metric"]))
+    assert not lsd_keys & set(zip(skipped_lsd["task"], skipped_lsd["metric"]))
+
+
+def test_reference_values_beside_ours(campaign_factory, tmp_path):
+    frame = campaign_factory(replicates=1, seed=2, tasks=["avoid"])
+    ref = tmp_path / "ref.csv"
+    ref.write_text("task,metric,model,mean,sd,source\navoid,D,metric,81.5,4.25,paper\n"
+                   "avoid,D,visual,90.0,,paper\ngoal,PR,metric,50,1,paper\n")
+    tables = analyze_frame(frame, tmp_path / "out", reference=ref, metrics=["D"])
+    d = tables["descriptive"].set_index("model")
+    assert d.loc["metric", "ref_mean"] == 81.5 and d.loc["metric", "ref_sd"] == 4.25
+    assert d.loc["visual", "ref_mean"] == 90.0 and math.isnan(d.loc["visual", "ref_sd"])
+    assert math.isnan(d.loc["delaunay", "ref_mean"])
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert "reference mean (SD)" in md and "81.5 (4.25)" in md and "90 (NaN)" in md
+
+
+@pytest.mark.parametrize("content, match", [
+    (None, "not found"),
+    ("task,metric,model,mean\navoid,D,metric,1\n", "lacks column"),
+    ("task,metric,model,mean,sd\navoid,D,metric,high,1\n", "must be a number"),
+    ("task,metric,model,mean,sd\navoid,D,metric,1,x\n", "must be a number"),
+    ("task,metric,model,mean,sd\navoid,D,metric,1,1\navoid,D,metric,2,1\n", "repeats"),
+    ("", "not a readable CSV"),
+])
+def test_bad_reference_raises_config_error(tmp_path, content, match):
+    path = tmp_path / "ref.csv"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(ConfigError, match=match):
+        load_reference(path)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 1.0, -0.1, 1.5, math.nan])
+def test_alpha_out_of_range_raises(tmp_path, alpha):
+    frame = pd.DataFrame({"task": ["avoid"], "model": ["metric"], "status": ["done"], "D": [1.0]})
+    with pytest.raises(ConfigError, match="alpha"):
+        analyze_frame(frame, tmp_path, alpha=alpha)
+    assert not (tmp_path / "report.md").exists()
+
+
+@pytest.mark.parametrize("n_top", [0, -1, 7.5, True])
+def test_bad_n_top_raises(tmp_path, n_top):
+    frame = pd.DataFrame({"task": ["avoid"], "model": ["metric"], "status": ["done"], "D": [1.0]})
+    with pytest.raises(ConfigError, match="n_top"):
+        analyze_frame(frame, tmp_path, n_top=n_top)
+
+
+def test_missing_required_column_raises(tmp_path):
+    with pytest.raises(ConfigError, match="status"):
+        analyze_frame(pd.DataFrame({"task": ["a"], "model": ["metric"]}), tmp_path)
+
+
+def test_degenerate_frames_do_not_crash(tmp_path):
+    rng = np.random.default_rng(0)
+    rows = []
+    for model in ["metric", "visual"]:
+        for rep in range(4):
+            rows.append({"task": "avoid", "model": model, "n_top": None, "status": "done",
+                         "D": 5.0, "I": rng.normal(), "NCC": np.inf, "N": 50})
+    rows.append({"task": "follow", "model": "metric", "n_top": None, "status": "done",
+                 "SSTK": 3.0, "N": 50})
+    rows.append({"task": "follow", "model": "topological", "n_top": 7, "status": "failed",
+                 "SSTK": None, "N": 50})
+    tables = analyze_frame(pd.DataFrame(rows), tmp_path)
+    an = tables["anova"].set_index(["task", "metric"])
+    assert math.isnan(an.loc[("avoid", "D"), "F"])  # zero variance
+    assert math.isnan(an.loc[("follow", "SSTK"), "F"])  # a single model
+    assert ("avoid", "NCC") not in an.index  # only non-finite values
+    rec = tables["recommendation"].set_index("task")
+    assert rec.loc["follow", "best"] == "metric" and pd.isna(rec.loc["follow", "runner_up"])
+    assert math.isnan(rec.loc["avoid", "p"])
+    assert tables["lsd"].empty and tables["two_way"].empty
+    assert (tmp_path / "report.html").is_file()
+    for rel in tables["figures"]["path"]:
+        assert Path(tmp_path / rel).is_file()
+
+
+def test_empty_frame_writes_a_report(tmp_path):
+    frame = pd.DataFrame(columns=["task", "model", "status", "PF"])
+    tables = analyze_frame(frame, tmp_path)
+    assert all(t.empty for t in tables.values())
+    assert "0 trials" in (tmp_path / "report.md").read_text()
