@@ -1,0 +1,38 @@
+"""Campaigns: design (full-factorial expansion, keys, seeds), storage (SQLite) and running.
+
+- :mod:`swarmcomm.campaign.design`: campaign files and presets, cells, trial keys and seeds;
+- :mod:`swarmcomm.campaign.store`: the results database, :func:`load_results`, :func:`rerun`;
+- :mod:`swarmcomm.campaign.runner`: :func:`run_campaign` on local processes or Dask;
+- :mod:`swarmcomm.campaign.cli`: the ``campaign`` and ``export`` subcommands.
+
+>>> from swarmcomm.campaign import load_campaign
+>>> load_campaign("paper").total_trials
+115200
+
+A script that runs a campaign on local worker processes must guard it, as every
+``multiprocessing`` program::
+
+    if __name__ == "__main__":
+        load_campaign("quick.yaml").run("quick.sqlite", workers=2)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from swarmcomm.campaign.design import PRESETS, Campaign, load_campaign, trial_seed
+
+__all__ = ["PRESETS", "Campaign", "load_campaign", "trial_seed", "run_campaign",
+           "load_results", "rerun", "campaign_status"]
+
+_LAZY = {"run_campaign": "swarmcomm.campaign.runner", "load_results": "swarmcomm.campaign.store",
+         "rerun": "swarmcomm.campaign.store", "campaign_status": "swarmcomm.campaign.store"}
+
+
+def __getattr__(name: str) -> Any:
+    """Import the runner and the store (numba, pandas) only when they are used."""
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,885 @@
+"""Campaign design: full-factorial expansion of a campaign file or preset into trials.
+
+A campaign is a set of tasks, each run at every combination of its factor levels, with every
+communication model level, ``trials`` times. It is written in YAML (read with
+``yaml.safe_load``) or given as the same structure in Python (:data:`PRESETS`). Every key is
+checked: an unknown key, a wrong type, an empty level list, an unknown task, model or
+parameter, or a value the configuration rejects raises :class:`swarmcomm.config.ConfigError`
+with one message naming the place (``tasks.targets.factors.N_o: ...``).
+
+Schema
+------
+::
+
+    name: quick                 # str; default: the file's stem
+    description: ...            # str, optional
+    seed: 7                     # int >= 0, the campaign seed (default 0)
+    trials: 3                   # int >= 1, replicates per cell (default 1; --trials overrides)
+    batch_size: 32              # int >= 1, most trials per simulate_batch call (default 32)
+    common:                     # applies to every task (optional)
+      fixed:                    #   parameter: one value
+        arena_width: ...        #   any configuration field by its flat name (N, r_r, phi ...)
+      factors:                  #   parameter: levels
+        N: [50, 100, 200]       #   a list of values, or
+        r_o: {times: r_r, levels: [1.5, 2.0]}   # levels relative to another parameter
+    tasks:                      # task name: its settings (or null); or a list of task names
+      targets:
+        steps: 1000             #   trial length (default: the task's own)
+        fixed: {...}            #   as in common; a task entry replaces a common one
+        factors: {N_o: [3, 6, 9], N_t: [10, 20, 30]}
+      avoid:                    #   null: common settings only
+    models:                     # communication model levels (required, non-empty)
+      - metric                  #   a model with its configured parameters, or
+      - topological: {n_top: [5, 6, 7, 8]}    # a model with its own levels (or single values)
+
+Factors and cells
+    A task's factors are the common factors followed by its own (a task factor or fixed value
+    with the name of a common one replaces it). A *cell* is one combination of factor levels
+    and one model level; the task's trials are ``cells x trials``. A relative factor
+    ``r_o: {times: r_r, levels: [1.5, 2.0]}`` sets ``r_o = level * r_r`` in each cell, where
+    ``r_r`` may be a factor (absolute or relative itself), a fixed value or a default; its
+    results carry both ``r_o`` (the absolute value) and ``r_o_ratio`` (the level).
+    ``model`` and ``task`` are chosen by ``models`` and ``tasks``, never as parameters, and
+    ``n_top`` is swept inside a model entry (``{topological: {n_top: [...]}}``).
+
+Trial keys and seeds
+    A trial's key is ``task/model[,param=value...]/factor=level,.../replicate`` with factors
+    sorted by name (relative factors under their ``_ratio`` name, levels of equal value written
+    alike: ``10`` and ``10.0`` are ``10``), or ``-`` for a cell without factors, e.g.
+    ``targets/topological,n_top=5/N=50,N_o=3,N_t=10,r_a_ratio=1.5,r_o_ratio=1.5,r_r=10/0``.
+    Its seed is :func:`trial_seed` of the campaign seed and the key, so any trial can be re-run
+    alone (``simulate(..., seed=seed)`` with the cell's configuration) and never depends on
+    batch, worker, order or backend.
+
+Examples
+--------
+>>> from swarmcomm.campaign.design import load_campaign
+>>> paper = load_campaign("paper")
+>>> paper.total_trials
+115200
+>>> paper.with_trials(1).counts()["avoid"]
+(144, 144)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import re
+import struct
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmcomm.config import ConfigError, TrialConfig, flat_fields, make_config
+
+__all__ = [
+    "PAPER",
+    "PRESETS",
+    "Factor",
+    "ModelLevel",
+    "TaskDesign",
+    "Cell",
+    "Trial",
+    "Campaign",
+    "load_campaign",
+    "trial_seed",
+    "format_level",
+]
+
+#: Trials per simulate_batch call unless the campaign says otherwise: large enough to amortise
+#: per-iteration overheads, small enough to balance work over the workers.
+DEFAULT_BATCH_SIZE = 32
+
+#: The study's design (SPEC section 6): 6 tasks, 6 model levels, 25 trials per cell.
+PAPER: dict[str, Any] = {
+    "name": "paper",
+    "description": "Haque et al. 2018 (RA-L 3(4), arXiv 1801.07327), SPEC section 6",
+    "seed": 180107327,  # the study's arXiv number
+    "trials": 25,
+    "common": {
+        "factors": {
+            "N": [50, 100, 200],
+            "r_r": [10, 20],
+            "r_o": {"times": "r_r", "levels": [1.5, 2.0]},
+            "r_a": {"times": "r_o", "levels": [1.5, 2.0]},
+        },
+    },
+    "tasks": {
+        "targets": {"steps": 1000, "factors": {"N_o": [3, 6, 9], "N_t": [10, 20, 30]}},
+        "goal": {"steps": 1000, "factors": {"N_o": [3, 6, 9]}},
+        "rally": {"steps": 750, "factors": {"p_i": [0.08, 0.16, 0.24], "g": [1, 2, 4]}},
+        "disperse": {"steps": 200, "factors": {"N_o": [3, 6, 9], "s": [0.45, 0.90, 1.35]}},
+        "avoid": {"steps": 200},
+        "follow": {"steps": 2000},
+    },
+    "models": ["metric", "visual", {"topological": {"n_top": [5, 6, 7, 8]}}],
+}
+
+#: Built-in campaigns, by the name given on the command line instead of a file.
+PRESETS: dict[str, dict[str, Any]] = {"paper": PAPER}
+
+_TOP_KEYS = ("name", "description", "seed", "trials", "batch_size", "common", "tasks", "models")
+_COMMON_KEYS = ("fixed", "factors")
+_TASK_KEYS = ("steps", "fixed", "factors")
+_RATIO_KEYS = ("times", "levels")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_KEY_TEXT = re.compile(r"^[A-Za-z0-9_.+\-]+$")
+_RESERVED = {
+    "task": "choose tasks under 'tasks'",
+    "model": "choose communication models under 'models'",
+    "n_top": "sweep n_top inside its model entry: models: [{topological: {n_top: [5, 6]}}]",
+}
+Scalar = int | float | str | bool | None
+
+
+# ----------------------------------------------------------------------------- seeds and keys
+def trial_seed(campaign_seed: int, key: str) -> int:
+    """The seed of a trial: a 63-bit integer drawn from ``SeedSequence(campaign seed, key)``.
+
+    The SeedSequence has the campaign seed as entropy and the eight 32-bit words of the
+    SHA-256 of the key as spawn key. The returned integer is what the trial runs with
+    (``simulate_batch(cfg, [seed])``), so ``swarmcomm simulate --seed SEED`` with the cell's
+    configuration reproduces it; it fits a signed 64-bit database column.
+
+    Parameters
+    ----------
+    campaign_seed : int
+        The campaign's seed (non-negative).
+    key : str
+        The trial's key (see the module docstring).
+
+    Returns
+    -------
+    int
+        The seed, in ``[0, 2**63)``.
+
+    Examples
+    --------
+    >>> trial_seed(1, "flock/metric/-/0") == trial_seed(1, "flock/metric/-/0")
+    True
+    """
+    words = struct.unpack("<8I", hashlib.sha256(key.encode("utf-8")).digest())
+    seq = np.random.SeedSequence(entropy=int(campaign_seed), spawn_key=words)
+    state = seq.generate_state(2, dtype=np.uint32)
+    return int((int(state[1]) << 32 | int(state[0])) & (2**63 - 1))
+
+
+def format_level(value: Scalar) -> str:
+    """A level as written in trial keys: equal numbers alike (``10`` and ``10.0`` are ``10``).
+
+    Parameters
+    ----------
+    value : int, float, str, bool or None
+        The level.
+
+    Returns
+    -------
+    str
+        ``none``, ``true``/``false``, an integer, ``repr`` of a float, or the string itself.
+    """
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isfinite(value) and value.is_integer() and abs(value) < 1e15:
+            return str(int(value))
+        return repr(value)
+    return str(value)
+
+
+# ----------------------------------------------------------------------------- structures
+@dataclass(frozen=True)
+class Factor:
+    """A swept parameter.
+
+    Attributes
+    ----------
+    name : str
+        The configuration field (flat name).
+    levels : tuple
+        Its levels: values, or multiples of ``times`` for a relative factor.
+    times : str or None
+        For a relative factor, the parameter the levels multiply.
+    """
+
+    name: str
+    levels: tuple[Scalar, ...]
+    times: str | None = None
+
+    @property
+    def level_column(self) -> str:
+        """The name of the level in keys and results: ``name`` or ``name_ratio``."""
+        return f"{self.name}_ratio" if self.times else self.name
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """Result columns of the factor: the value, and the ratio for a relative factor."""
+        return (self.name, self.level_column) if self.times else (self.name,)
+
+    def to_dict(self) -> Any:
+        """The factor as written in a campaign file."""
+        if self.times:
+            return {"times": self.times, "levels": list(self.levels)}
+        return list(self.levels)
+
+
+@dataclass(frozen=True)
+class ModelLevel:
+    """One communication-model level: a model and the parameters it is run with."""
+
+    model: str
+    params: tuple[tuple[str, Scalar], ...] = ()
+
+    @property
+    def label(self) -> str:
+        """The model part of a trial key: ``topological,n_top=5``."""
+        return ",".join([self.model] + [f"{k}={format_level(v)}" for k, v in self.params])
+
+
+@dataclass(frozen=True)
+class TaskDesign:
+    """A task's merged settings: fixed values and factors (common ones first)."""
+
+    task: str
+    fixed: tuple[tuple[str, Scalar], ...]
+    factors: tuple[Factor, ...]
+
+    @property
+    def n_combinations(self) -> int:
+        """Number of factor-level combinations."""
+        return math.prod(len(f.levels) for f in self.factors)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One combination of factor levels and one model level of a task, validated.
+
+    Attributes
+    ----------
+    index : int
+        Position in the campaign's plan.
+    key : str
+        ``task/model/factors`` (trial keys add ``/replicate``).
+    task, model : str
+        The task and the communication model.
+    columns : dict
+        Result columns of the cell: factor values (relative factors also under their
+        ``_ratio`` name), model parameters, and ``n_top`` (None unless topological).
+    config : TrialConfig
+        The validated configuration of the cell's trials.
+    """
+
+    index: int
+    key: str
+    task: str
+    model: str
+    columns: dict[str, Any] = field(hash=False)
+    config: TrialConfig = field(hash=False)
+
+    def trial_key(self, replicate: int) -> str:
+        """The key of the cell's trial ``replicate``."""
+        return f"{self.key}/{replicate}"
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One trial: its key, cell, replicate number and seed."""
+
+    key: str
+    cell: Cell
+    replicate: int
+    seed: int
+
+
+# ----------------------------------------------------------------------------- parsing
+def _fail(source: str, where: str, problem: str) -> ConfigError:
+    return ConfigError(f"{source}: {where}: {problem}" if where else f"{source}: {problem}",
+                       field=where or None)
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    return {dict: "a mapping", list: "a list", str: "a string", bool: "a boolean",
+            int: "an integer", float: "a number"}.get(type(value), type(value).__name__)
+
+
+def _mapping(value: Any, source: str, where: str, keys: Sequence[str] | None) -> dict[str, Any]:
+    """Check a mapping with string keys (and only ``keys`` when given); null is empty."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise _fail(source, where, f"expected a mapping, got {_type_name(value)}")
+    for k in value:
+        if not isinstance(k, str):
+            raise _fail(source, where, f"keys must be strings, got {k!r}")
+        if keys is not None and k not in keys:
+            raise _fail(source, f"{where}.{k}" if where else k,
+                        f"unknown key (allowed: {', '.join(keys)})")
+    return dict(value)
+
+
+def _integer(value: Any, source: str, where: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise _fail(source, where, f"expected an integer, got {_type_name(value)} {value!r}")
+    if value < minimum:
+        raise _fail(source, where, f"must be at least {minimum}, got {value}")
+    return value
+
+
+def _scalar(value: Any, source: str, where: str) -> Scalar:
+    if isinstance(value, float) and not math.isfinite(value):
+        raise _fail(source, where, f"must be finite, got {value}")
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise _fail(source, where, f"expected a single value, got {_type_name(value)}")
+
+
+def _param_name(name: str, source: str, where: str, swept: bool) -> str:
+    if not _NAME.match(name):
+        raise _fail(source, where, f"{name!r} is not a parameter name")
+    if name in _RESERVED and (swept or name != "n_top"):
+        raise _fail(source, where, f"'{name}' cannot be set here: {_RESERVED[name]}")
+    return name
+
+
+def _levels(value: Any, source: str, where: str, numeric: bool = False) -> tuple[Scalar, ...]:
+    if not isinstance(value, list):
+        raise _fail(source, where, f"expected a list of levels, got {_type_name(value)}"
+                    + (" (put single values under 'fixed')" if value is not None else ""))
+    if not value:
+        raise _fail(source, where, "empty list of levels")
+    out: list[Scalar] = []
+    seen: set[str] = set()
+    for i, v in enumerate(value):
+        v = _scalar(v, source, f"{where}[{i}]")
+        if numeric and (isinstance(v, bool) or not isinstance(v, int | float)):
+            raise _fail(source, f"{where}[{i}]", f"expected a number, got {_type_name(v)} {v!r}")
+        if isinstance(v, str) and not _KEY_TEXT.match(v):
+            raise _fail(source, f"{where}[{i}]", f"level {v!r} may only contain letters, "
+                        "digits and _ . + -")
+        text = format_level(v)
+        if text in seen:
+            raise _fail(source, f"{where}[{i}]", f"duplicate level {v!r}")
+        seen.add(text)
+        out.append(v)
+    return tuple(out)
+
+
+def _factor(name: str, value: Any, source: str, where: str) -> Factor:
+    if isinstance(value, Mapping):
+        spec = _mapping(value, source, where, _RATIO_KEYS)
+        for k in _RATIO_KEYS:
+            if k not in spec:
+                raise _fail(source, where, f"a relative factor needs '{k}'")
+        times = spec["times"]
+        if not isinstance(times, str) or not _NAME.match(times):
+            raise _fail(source, f"{where}.times", f"expected a parameter name, got {times!r}")
+        return Factor(name, _levels(spec["levels"], source, f"{where}.levels", numeric=True),
+                      times=times)
+    return Factor(name, _levels(value, source, where))
+
+
+def _section(value: Any, source: str, where: str, keys: Sequence[str]
+             ) -> tuple[dict[str, Scalar], dict[str, Factor]]:
+    """Parse ``{fixed: ..., factors: ...}`` (and a task's ``steps``)."""
+    data = _mapping(value, source, where, keys)
+    fixed: dict[str, Scalar] = {}
+    for name, v in _mapping(data.get("fixed"), source, f"{where}.fixed", None).items():
+        fwhere = f"{where}.fixed.{name}"
+        fixed[_param_name(name, source, fwhere, False)] = _scalar(v, source, fwhere)
+    if "steps" in data:
+        if "steps" in fixed:
+            raise _fail(source, f"{where}.steps", "set both here and in fixed")
+        fixed["steps"] = _integer(data["steps"], source, f"{where}.steps", 1)
+    factors: dict[str, Factor] = {}
+    for name, v in _mapping(data.get("factors"), source, f"{where}.factors", None).items():
+        fwhere = f"{where}.factors.{name}"
+        if name in fixed:
+            raise _fail(source, fwhere, f"'{name}' is both fixed and a factor")
+        factors[_param_name(name, source, fwhere, True)] = _factor(name, v, source, fwhere)
+    return fixed, factors
+
+
+def _model_entry(entry: Any, source: str, where: str) -> list[ModelLevel]:
+    """``metric`` or ``{topological: {n_top: [5, 6]}}`` -> its model levels."""
+    if isinstance(entry, str):
+        return [ModelLevel(entry)]
+    data = _mapping(entry, source, where, None)
+    if len(data) != 1:
+        raise _fail(source, where, "a model entry is a name or a mapping with one model name")
+    (model, params), = data.items()
+    swept: list[tuple[str, tuple[Scalar, ...]]] = []
+    for name, v in _mapping(params, source, f"{where}.{model}", None).items():
+        pwhere = f"{where}.{model}.{name}"
+        if name in ("task", "model") or not _NAME.match(name):
+            raise _fail(source, pwhere, f"'{name}' is not a model parameter")
+        swept.append((name, _levels(v, source, pwhere) if isinstance(v, list)
+                      else (_scalar(v, source, pwhere),)))
+    swept.sort()
+    names = [n for n, _ in swept]
+    return [ModelLevel(model, tuple(zip(names, combo, strict=True)))
+            for combo in itertools.product(*[lv for _, lv in swept])]
+
+
+def _models(value: Any, source: str) -> tuple[ModelLevel, ...]:
+    if not isinstance(value, list):
+        raise _fail(source, "models", f"expected a list of models, got {_type_name(value)}")
+    if not value:
+        raise _fail(source, "models", "empty list of models")
+    levels: list[ModelLevel] = []
+    for i, entry in enumerate(value):
+        for level in _model_entry(entry, source, f"models[{i}]"):
+            if level in levels:
+                raise _fail(source, f"models[{i}]", f"duplicate model level '{level.label}'")
+            levels.append(level)
+    return tuple(levels)
+
+
+def _tasks(value: Any, source: str) -> dict[str, Any]:
+    if isinstance(value, list):
+        if not all(isinstance(t, str) for t in value):
+            raise _fail(source, "tasks", "a list of tasks must hold task names")
+        if len(set(value)) != len(value):
+            raise _fail(source, "tasks", "duplicate task name")
+        value = dict.fromkeys(value)
+    data = _mapping(value, source, "tasks", None)
+    if not data:
+        raise _fail(source, "tasks", "no task given")
+    return data
+
+
+def _merge(common: tuple[dict[str, Scalar], dict[str, Factor]],
+           own: tuple[dict[str, Scalar], dict[str, Factor]]
+           ) -> tuple[dict[str, Scalar], list[Factor]]:
+    """A task's fixed values and factors: common ones, replaced by the task's own."""
+    c_fixed, c_factors = common
+    t_fixed, t_factors = own
+    fixed = {k: v for k, v in c_fixed.items() if k not in t_factors} | t_fixed
+    factors = [t_factors.get(name, f) for name, f in c_factors.items() if name not in t_fixed]
+    factors += [f for name, f in t_factors.items() if name not in c_factors]
+    return fixed, factors
+
+
+# ----------------------------------------------------------------------------- campaign
+class Campaign:
+    """A validated campaign: its tasks, model levels, cells and trials.
+
+    Build it with :meth:`from_dict`, :meth:`from_yaml`, :meth:`preset` or
+    :func:`load_campaign`; every problem raises :class:`ConfigError` naming it.
+
+    Parameters
+    ----------
+    name : str
+        The campaign's name.
+    seed : int
+        The campaign seed.
+    trials : int
+        Replicates per cell.
+    tasks : sequence of TaskDesign
+        The tasks and their merged settings.
+    models : sequence of ModelLevel
+        The communication-model levels.
+    batch_size : int
+        Most trials per ``simulate_batch`` call.
+    description : str
+        Free text.
+    source : str
+        Where the definition came from (for messages).
+    validate : bool
+        Check names against the registries and build every cell's configuration now (the
+        default); False keeps the structure only (enough for :meth:`counts`).
+    """
+
+    def __init__(self, name: str, seed: int, trials: int, tasks: Sequence[TaskDesign],
+                 models: Sequence[ModelLevel], batch_size: int = DEFAULT_BATCH_SIZE,
+                 description: str = "", source: str = "campaign", validate: bool = True):
+        self.name = name
+        self.seed = seed
+        self.trials = trials
+        self.tasks = tuple(tasks)
+        self.models = tuple(models)
+        self.batch_size = batch_size
+        self.description = description
+        self.source = source
+        if validate:
+            _ = self.cells
+
+    # --------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "campaign", default_name: str = "campaign",
+                  validate: bool = True) -> Campaign:
+        """Build a campaign from the structure of a campaign file.
+
+        Parameters
+        ----------
+        data : mapping
+            As returned by ``yaml.safe_load`` (see the module docstring for the schema).
+        source : str
+            Prefix of error messages (the file name).
+        default_name : str
+            The name when ``data`` has none.
+        validate : bool
+            See :class:`Campaign`.
+
+        Returns
+        -------
+        Campaign
+        """
+        top = _mapping(data, source, "", _TOP_KEYS)
+        if not top:
+            raise _fail(source, "", "empty campaign")
+        for key in ("tasks", "models"):
+            if key not in top:
+                raise _fail(source, key, "missing (required)")
+        name = top.get("name", default_name)
+        if not isinstance(name, str) or not name.strip():
+            raise _fail(source, "name", f"expected a non-empty string, got {name!r}")
+        description = top.get("description", "")
+        if not isinstance(description, str):
+            raise _fail(source, "description", f"expected a string, got {_type_name(description)}")
+        seed = _integer(top.get("seed", 0), source, "seed", 0)
+        trials = _integer(top.get("trials", 1), source, "trials", 1)
+        batch = _integer(top.get("batch_size", DEFAULT_BATCH_SIZE), source, "batch_size", 1)
+        common = _section(top.get("common"), source, "common", _COMMON_KEYS)
+        designs = []
+        for task, spec in _tasks(top["tasks"], source).items():
+            own = _section(spec, source, f"tasks.{task}", _TASK_KEYS)
+            fixed, factors = _merge(common, own)
+            designs.append(TaskDesign(task, tuple(fixed.items()), tuple(factors)))
+        models = _models(top["models"], source)
+        return cls(name.strip(), seed, trials, designs, models, batch, description, source,
+                   validate)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, validate: bool = True) -> Campaign:
+        """Read a campaign file (``yaml.safe_load``; duplicate keys are an error)."""
+        import yaml
+
+        p = Path(path)
+        if not p.is_file():
+            raise ConfigError(f"campaign file not found: {p}", field="campaign")
+        try:
+            text = p.read_text(encoding="utf-8")
+            _check_duplicate_keys(yaml.compose(text, Loader=yaml.SafeLoader), p.name)
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise ConfigError(f"{p.name}: not valid YAML: {_yaml_problem(err)}",
+                              field="campaign") from None
+        except (OSError, UnicodeDecodeError) as err:
+            raise ConfigError(f"cannot read campaign file {p}: {err}", field="campaign") from None
+        return cls.from_dict(data, source=p.name, default_name=p.stem, validate=validate)
+
+    @classmethod
+    def preset(cls, name: str, validate: bool = True) -> Campaign:
+        """A built-in campaign of :data:`PRESETS` (``paper``)."""
+        if name not in PRESETS:
+            raise ConfigError(f"unknown campaign preset {name!r} (known: {', '.join(PRESETS)})",
+                              field="campaign")
+        return cls.from_dict(PRESETS[name], source=f"preset '{name}'", default_name=name,
+                             validate=validate)
+
+    def with_trials(self, trials: int | None) -> Campaign:
+        """The same campaign with another number of replicates (None: unchanged)."""
+        if trials is None or trials == self.trials:
+            return self
+        trials = _integer(trials, "--trials", "", 1)
+        other = Campaign(self.name, self.seed, trials, self.tasks, self.models, self.batch_size,
+                         self.description, self.source, validate=False)
+        if "cells" in self.__dict__:
+            other.__dict__["cells"] = self.cells
+        return other
+
+    # --------------------------------------------------------------- expansion
+    @cached_property
+    def cells(self) -> tuple[Cell, ...]:
+        """Every cell, validated, in plan order (task, factor combination, model level)."""
+        _check_registries(self)
+        cells: list[Cell] = []
+        for design in self.tasks:
+            cells += _task_cells(design, self.models, self.source, len(cells))
+        keys = [c.key for c in cells]
+        if len(set(keys)) != len(keys):  # pragma: no cover - keys are built injectively
+            raise ConfigError(f"{self.source}: two cells share a key", field="campaign")
+        return tuple(cells)
+
+    def counts(self) -> dict[str, tuple[int, int]]:
+        """Cells and trials per task (structure only: no validation needed)."""
+        out: dict[str, tuple[int, int]] = {}
+        for d in self.tasks:
+            n_cells = d.n_combinations * len(self.models)
+            out[d.task] = (n_cells, n_cells * self.trials)
+        return out
+
+    @property
+    def total_trials(self) -> int:
+        """Number of trials of the campaign."""
+        return sum(t for _, t in self.counts().values())
+
+    def iter_trials(self) -> Iterator[Trial]:
+        """Every trial, in plan order (the replicates of a cell together)."""
+        for cell in self.cells:
+            for rep in range(self.trials):
+                key = cell.trial_key(rep)
+                yield Trial(key, cell, rep, trial_seed(self.seed, key))
+
+    @property
+    def factor_columns(self) -> list[str]:
+        """Result columns of every factor and model parameter (without ``n_top``)."""
+        cols: dict[str, None] = {}
+        for design in self.tasks:
+            for f in design.factors:
+                cols.update(dict.fromkeys(f.columns))
+        for level in self.models:
+            cols.update(dict.fromkeys(k for k, _ in level.params if k != "n_top"))
+        return list(cols)
+
+    # --------------------------------------------------------------- identity
+    def definition(self) -> dict[str, Any]:
+        """The campaign as a campaign-file structure (defaults filled in), JSON-ready."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "trials": self.trials,
+            "batch_size": self.batch_size,
+            "tasks": {d.task: {"fixed": dict(d.fixed),
+                               "factors": {f.name: f.to_dict() for f in d.factors}}
+                      for d in self.tasks},
+            "models": [m.model if not m.params else {m.model: dict(m.params)}
+                       for m in self.models],
+        }
+
+    @cached_property
+    def fingerprint(self) -> str:
+        """SHA-256 of what determines the results: the seed and every cell's configuration.
+
+        Two campaigns with the same fingerprint give the same trial for the same key, however
+        their files are written; the number of replicates and the batch size are not part of
+        it (results never depend on batching, and a campaign may be extended).
+        """
+        h = hashlib.sha256(f"seed={self.seed}\n".encode())
+        for cell in sorted(self.cells, key=lambda c: c.key):
+            h.update(f"{cell.key}\t{cell_config_json(cell.config)}\n".encode())
+        return h.hexdigest()
+
+    def __repr__(self) -> str:
+        return (f"Campaign(name={self.name!r}, tasks={[d.task for d in self.tasks]}, "
+                f"models={[m.label for m in self.models]}, trials={self.trials}, "
+                f"total={self.total_trials})")
+
+    def run(self, db_path: str | Path, *, workers: int | None = None,
+            scheduler: str | None = None, batch_size: int | None = None,
+            progress: bool = False) -> Any:
+        """Run or resume the campaign into a results database.
+
+        See :func:`swarmcomm.campaign.runner.run_campaign` (same parameters, same result).
+        """
+        from swarmcomm.campaign.runner import run_campaign
+
+        return run_campaign(self, db_path, workers=workers, scheduler=scheduler,
+                            batch_size=batch_size, progress=progress)
+
+
+def cell_config_json(cfg: TrialConfig) -> str:
+    """A configuration as canonical JSON (``TrialConfig.flat()``, sorted keys)."""
+    return json.dumps(cfg.flat(), sort_keys=True, allow_nan=False)
+
+
+def config_from_json(text: str) -> TrialConfig:
+    """Rebuild a configuration from :func:`cell_config_json`."""
+    flat = json.loads(text)
+    task = flat.pop("task")
+    return make_config(task, **flat)
+
+
+# ----------------------------------------------------------------------------- validation
+def _check_registries(campaign: Campaign) -> None:
+    """Tasks, models and parameter names exist; no parameter is set twice."""
+    from swarmcomm import comm, tasks
+
+    src = campaign.source
+    known_models = comm.names()
+    config_fields = flat_fields(None)
+    for i, level in enumerate(campaign.models):
+        if level.model not in known_models:
+            raise _fail(src, f"models[{i}]", f"unknown communication model '{level.model}' "
+                        f"(known: {', '.join(known_models)})")
+        for name, _ in level.params:
+            if name not in config_fields:
+                raise _fail(src, f"models[{i}].{level.model}.{name}",
+                            "unknown parameter (model parameters are configuration fields: "
+                            f"{', '.join(sorted(config_fields))})")
+    known_tasks = tasks.names()
+    model_params = {name: level.model for level in campaign.models for name, _ in level.params}
+    for design in campaign.tasks:
+        where = f"tasks.{design.task}"
+        if design.task not in known_tasks:
+            raise _fail(src, where, f"unknown task (known: {', '.join(known_tasks)})")
+        fields = flat_fields(design.task)
+        own = [n for n, _ in design.fixed] + [f.name for f in design.factors]
+        for name in own + [f.times for f in design.factors if f.times]:
+            if name not in fields:
+                raise _fail(src, where, f"unknown parameter '{name}' for task '{design.task}' "
+                            f"(known: {', '.join(sorted(fields))})")
+        for name in own:
+            if name in model_params:
+                raise _fail(src, where, f"'{name}' is set both here (or in common) and by "
+                            f"model '{model_params[name]}'")
+        _ratio_order(design, src)
+
+
+def _ratio_order(design: TaskDesign, source: str) -> list[Factor]:
+    """Relative factors in an order where each one's base is resolved before it."""
+    pending = [f for f in design.factors if f.times]
+    ordered: list[Factor] = []
+    done = {f.name for f in design.factors if not f.times}
+    while pending:
+        ready = [f for f in pending if f.times not in {p.name for p in pending}]
+        if not ready:
+            names = " -> ".join(f"{f.name} (times {f.times})" for f in pending)
+            raise _fail(source, f"tasks.{design.task}", f"relative factors form a cycle: {names}")
+        for f in ready:
+            if f.times == f.name:
+                raise _fail(source, f"tasks.{design.task}.factors.{f.name}",
+                            "a factor cannot be relative to itself")
+            pending.remove(f)
+            ordered.append(f)
+            done.add(f.name)
+    return ordered
+
+
+def _base_value(name: str, values: dict[str, Any], fields: dict[str, Any]) -> Any:
+    if name in values:
+        return values[name]
+    return fields[name].default
+
+
+def _cell_overrides(design: TaskDesign, combo: Sequence[Scalar], level: ModelLevel,
+                    ratios: list[Factor], fields: dict[str, Any], source: str
+                    ) -> tuple[dict[str, Any], dict[str, Scalar]]:
+    """The configuration overrides and the key levels of one cell."""
+    values: dict[str, Any] = dict(design.fixed) | dict(level.params)
+    key_levels: dict[str, Scalar] = {}
+    for f, v in zip(design.factors, combo, strict=True):
+        key_levels[f.level_column] = v
+        if not f.times:
+            values[f.name] = v
+    for f in ratios:
+        base = _base_value(f.times, values, fields)
+        if isinstance(base, bool) or not isinstance(base, int | float):
+            raise _fail(source, f"tasks.{design.task}.factors.{f.name}",
+                        f"'times: {f.times}' needs a numeric value of {f.times}, got {base!r}")
+        values[f.name] = key_levels[f.level_column] * base
+    values["model"] = level.model
+    return values, key_levels
+
+
+def _task_cells(design: TaskDesign, models: Sequence[ModelLevel], source: str,
+                start: int) -> list[Cell]:
+    """Every validated cell of one task."""
+    from swarmcomm.tasks import get_task
+
+    fields = flat_fields(design.task)
+    ratios = _ratio_order(design, source)
+    default_steps = get_task(design.task).default_steps
+    cells: list[Cell] = []
+    for combo in itertools.product(*[f.levels for f in design.factors]):
+        for level in models:
+            values, key_levels = _cell_overrides(design, combo, level, ratios, fields, source)
+            values.setdefault("steps", default_steps)
+            factor_part = ",".join(f"{k}={format_level(v)}" for k, v in sorted(key_levels.items()))
+            key = f"{design.task}/{level.label}/{factor_part or '-'}"
+            try:
+                cfg = make_config(design.task, **values)
+            except ConfigError as err:
+                raise ConfigError(f"{source}: tasks.{design.task}: cell {key}: {err}",
+                                  field=err.field) from None
+            cells.append(Cell(start + len(cells), key, design.task, level.model,
+                              _cell_columns(design, key_levels, level, cfg), cfg))
+    return cells
+
+
+def _cell_columns(design: TaskDesign, key_levels: dict[str, Scalar], level: ModelLevel,
+                  cfg: TrialConfig) -> dict[str, Any]:
+    flat = cfg.flat()
+    cols: dict[str, Any] = {}
+    for f in design.factors:
+        cols[f.name] = flat[f.name]
+        if f.times:
+            cols[f.level_column] = key_levels[f.level_column]
+    for name, _ in level.params:
+        if name != "n_top":
+            cols[name] = flat[name]
+    cols["n_top"] = cfg.comm.n_top if level.model == "topological" else None
+    return cols
+
+
+# ----------------------------------------------------------------------------- loading
+def _yaml_problem(err: Exception) -> str:
+    mark = getattr(err, "problem_mark", None)
+    problem = getattr(err, "problem", None) or str(err)
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark else problem
+
+
+def _check_duplicate_keys(node: Any, source: str) -> None:
+    """Reject a YAML mapping that repeats a key (``yaml.safe_load`` keeps the last silently)."""
+    import yaml
+
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key, value in node.value:
+            if isinstance(key, yaml.ScalarNode):
+                if key.value in seen:
+                    raise ConfigError(f"{source}: duplicate key '{key.value}' (line "
+                                      f"{key.start_mark.line + 1})", field=key.value)
+                seen.add(key.value)
+            _check_duplicate_keys(value, source)
+    elif isinstance(node, yaml.SequenceNode):
+        for item in node.value:
+            _check_duplicate_keys(item, source)
+
+
+def load_campaign(spec: str | Path, trials: int | None = None,
+                  validate: bool = True) -> Campaign:
+    """A campaign from a preset name (``paper``) or a YAML file, validated.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A name in :data:`PRESETS`, or the path of a campaign file.
+    trials : int, optional
+        Replicates per cell, replacing the campaign's (``--trials``).
+    validate : bool
+        See :class:`Campaign`.
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    ConfigError
+        Unknown preset, missing file, invalid YAML or any invalid setting.
+    """
+    if trials is not None:
+        _integer(trials, "--trials", "", 1)
+    text = str(spec)
+    if text in PRESETS and not Path(text).is_file():
+        campaign = Campaign.preset(text, validate=validate)
+    elif Path(text).is_file() or text.endswith((".yaml", ".yml")):
+        campaign = Campaign.from_yaml(text, validate=validate)
+    else:
+        raise ConfigError(f"no campaign file or preset named {text!r} "
+                          f"(presets: {', '.join(PRESETS)})", field="campaign")
+    return campaign.with_trials(trials)

@@ -1,0 +1,495 @@
+"""The results database of a campaign: one SQLite file, written only by the driver.
+
+Tables
+------
+``campaign``
+    One row: name, seed, replicates, fingerprint (see
+    :attr:`swarmcomm.campaign.design.Campaign.fingerprint`), the resolved definition as JSON,
+    the result columns of its factors, the package version and the start time.
+``cells``
+    One row per cell: its key, plan index, task, model and full configuration as JSON
+    (``TrialConfig.flat()``), from which any trial is re-run (:func:`rerun`).
+``trials``
+    One row per finished trial, keyed by its trial key: task, model, ``n_top``, every factor as
+    a column, replicate, seed, status (``done`` or ``failed``), wall time, error text and every
+    metric as a column. A failed trial is replaced when it is retried.
+``runs``
+    One row per invocation of the driver (start, end, backend, workers, trials done).
+
+The database is in WAL mode and every write is one transaction (the campaign's creation, each
+batch of results), so a process killed at any moment leaves a consistent file: a batch is in
+it entirely or not at all, and a resume runs what is missing. Readers (``campaign status``,
+:func:`load_results`) may open it while a campaign runs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import math
+import os
+import sqlite3
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from swarmcomm.config import ConfigError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from swarmcomm.campaign.design import Campaign, Cell, Trial
+    from swarmcomm.simulate import TrialResult
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "TrialOutcome",
+    "StoredCampaign",
+    "ResultStore",
+    "read_campaign",
+    "check_same_campaign",
+    "load_results",
+    "campaign_status",
+    "failed_trials",
+    "rerun",
+]
+
+SCHEMA_VERSION = 1
+
+#: Leading columns of a results table, before the factors.
+HEAD_COLUMNS = ("key", "task", "model", "n_top")
+#: Columns after the factors, before the metrics.
+TRIAL_COLUMNS = ("replicate", "seed", "status", "wall_time", "error")
+
+PathLike = str | os.PathLike
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """What a worker returns for one trial (the driver adds the cell's columns).
+
+    Attributes
+    ----------
+    key : str
+        The trial key.
+    status : str
+        ``done`` or ``failed``.
+    metrics : dict of str to float
+        Every metric (empty when failed).
+    wall_time : float
+        Seconds of simulation attributed to the trial.
+    error : str or None
+        ``Type: message`` of the exception when failed.
+    """
+
+    key: str
+    status: str
+    metrics: dict[str, float]
+    wall_time: float
+    error: str | None = None
+
+
+@dataclass(frozen=True)
+class StoredCampaign:
+    """The ``campaign`` row of a results database."""
+
+    name: str
+    seed: int
+    trials: int
+    fingerprint: str
+    definition: dict[str, Any]
+    factor_columns: list[str]
+    version: str
+    started: str
+    schema_version: int
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def _quote(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+def _metric_names() -> list[str]:
+    from swarmcomm.metrics.task import METRICS
+
+    return list(METRICS)
+
+
+# ----------------------------------------------------------------------------- reading
+def _open_readonly(path: PathLike) -> sqlite3.Connection:
+    """Open an existing campaign database read-only; :class:`ConfigError` otherwise."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"results database not found: {p}", field="db")
+    try:
+        conn = sqlite3.connect(f"file:{p.resolve()}?mode=ro", uri=True, timeout=30)
+        tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    except sqlite3.DatabaseError as err:
+        raise ConfigError(f"{p} is not a swarmcomm campaign database ({err})", field="db") from None
+    if not {"campaign", "cells", "trials"} <= tables:
+        conn.close()
+        raise ConfigError(f"{p} is not a swarmcomm campaign database (no campaign table)",
+                          field="db")
+    return conn
+
+
+def _stored(conn: sqlite3.Connection, path: PathLike) -> StoredCampaign:
+    row = conn.execute("SELECT name, seed, trials, fingerprint, definition, factor_columns, "
+                       "version, started, schema_version FROM campaign WHERE id = 1").fetchone()
+    if row is None:
+        raise ConfigError(f"{path} is not a swarmcomm campaign database (empty campaign table)",
+                          field="db")
+    if row[8] != SCHEMA_VERSION:
+        raise ConfigError(f"{path} has database schema {row[8]}; this swarmcomm reads "
+                          f"schema {SCHEMA_VERSION}", field="db")
+    return StoredCampaign(row[0], int(row[1]), int(row[2]), row[3], json.loads(row[4]),
+                          json.loads(row[5]), row[6], row[7], int(row[8]))
+
+
+def read_campaign(db_path: PathLike) -> StoredCampaign:
+    """The campaign stored in a results database.
+
+    Raises
+    ------
+    ConfigError
+        A missing file or a database that is not a campaign's.
+    """
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        return _stored(conn, db_path)
+
+
+def _as_numeric(series: pd.Series) -> pd.Series:
+    """Numbers as numbers (None -> NaN); a column holding text stays as it is."""
+    import pandas as pd
+
+    values = series.dropna()
+    if values.map(lambda v: isinstance(v, int | float) and not isinstance(v, bool)).all():
+        return pd.to_numeric(series, errors="coerce")
+    return series
+
+
+def load_results(db_path: PathLike) -> pd.DataFrame:
+    """One row per stored trial of a campaign database, in plan order.
+
+    Parameters
+    ----------
+    db_path : str or os.PathLike
+        The campaign's SQLite results database.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``key, task, model, n_top`` (NaN unless topological), every factor under its
+        configuration name (relative factors also as ``NAME_ratio``; NaN where a task lacks
+        it), ``replicate, seed, status, wall_time, error``, then every metric under its SPEC
+        name (NaN where a task does not record it, and for failed trials).
+
+    Raises
+    ------
+    ConfigError
+        A missing file or a database that is not a campaign's.
+    """
+    import pandas as pd
+
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        stored = _stored(conn, db_path)
+        frame = pd.read_sql_query(
+            "SELECT t.* FROM trials t JOIN cells c ON t.cell = c.cell "
+            "ORDER BY c.idx, t.replicate", conn)
+    known = set(HEAD_COLUMNS) | set(TRIAL_COLUMNS) | set(stored.factor_columns) | {"cell"}
+    spec = _metric_names()
+    metrics = [m for m in spec if m in frame.columns]
+    metrics += sorted(c for c in frame.columns if c not in known and c not in spec)
+    columns = [*HEAD_COLUMNS, *stored.factor_columns, *TRIAL_COLUMNS, *metrics]
+    frame = frame[columns]
+    for col in ["n_top", "wall_time", *metrics]:
+        frame[col] = pd.to_numeric(frame[col], errors="coerce").astype(float)
+    for col in stored.factor_columns:
+        frame[col] = _as_numeric(frame[col])
+    frame["seed"] = frame["seed"].astype("int64")
+    frame["replicate"] = frame["replicate"].astype("int64")
+    return frame
+
+
+def campaign_status(db_path: PathLike) -> pd.DataFrame:
+    """Trials planned, done, failed and remaining per task.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Index: task (plan order); columns ``cells, trials, done, failed, remaining``
+        (remaining counts failed trials, which a resume retries).
+    """
+    import pandas as pd
+
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        stored = _stored(conn, db_path)
+        cells = conn.execute("SELECT task, COUNT(*), MIN(idx) FROM cells GROUP BY task "
+                             "ORDER BY MIN(idx)").fetchall()
+        counts = conn.execute("SELECT task, status, COUNT(*) FROM trials WHERE replicate < ? "
+                              "GROUP BY task, status", (stored.trials,)).fetchall()
+    by = {(t, s): n for t, s, n in counts}
+    rows = []
+    for task, n_cells, _ in cells:
+        planned = n_cells * stored.trials
+        done, failed = by.get((task, "done"), 0), by.get((task, "failed"), 0)
+        rows.append({"task": task, "cells": n_cells, "trials": planned, "done": done,
+                     "failed": failed, "remaining": planned - done})
+    return pd.DataFrame(rows, columns=["task", "cells", "trials", "done", "failed",
+                                       "remaining"]).set_index("task")
+
+
+def failed_trials(db_path: PathLike) -> list[tuple[str, str]]:
+    """``(key, error)`` of every failed trial, in plan order."""
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        _stored(conn, db_path)
+        return conn.execute("SELECT t.key, t.error FROM trials t JOIN cells c ON t.cell = c.cell"
+                            " WHERE t.status = 'failed' ORDER BY c.idx, t.replicate").fetchall()
+
+
+def rerun(db_path: PathLike, key: str) -> TrialResult:
+    """Re-run one stored trial alone, from its cell's configuration and its seed.
+
+    Used by ``swarmcomm simulate --from-db DB --key KEY``; the metrics equal the stored ones.
+
+    Parameters
+    ----------
+    db_path : str or os.PathLike
+        The campaign's results database.
+    key : str
+        The trial key (``swarmcomm export`` lists them).
+
+    Returns
+    -------
+    swarmcomm.simulate.TrialResult
+
+    Raises
+    ------
+    ConfigError
+        A missing or non-campaign database, or a key that is not in it.
+    """
+    from swarmcomm.campaign.design import config_from_json, trial_seed
+    from swarmcomm.simulate import simulate_batch
+
+    cell, _, rep = key.rpartition("/")
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        stored = _stored(conn, db_path)
+        row = conn.execute("SELECT config FROM cells WHERE cell = ?", (cell,)).fetchone()
+        if row is None or not rep.isdigit() or int(rep) >= stored.trials:
+            raise ConfigError(_unknown_key(conn, key, db_path), field="key")
+        seeded = conn.execute("SELECT seed FROM trials WHERE key = ?", (key,)).fetchone()
+    seed = int(seeded[0]) if seeded is not None else trial_seed(stored.seed, key)
+    return simulate_batch(config_from_json(row[0]), [seed])[0]
+
+
+def _unknown_key(conn: sqlite3.Connection, key: str, db_path: PathLike) -> str:
+    import difflib
+
+    cells = [r[0] for r in conn.execute("SELECT cell FROM cells")]
+    close = difflib.get_close_matches(key.rsplit("/", 1)[0], cells, n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}/0'?" if close else ""
+    return f"no trial with key '{key}' in {db_path}{hint}"
+
+
+# ----------------------------------------------------------------------------- writing
+def _definition_difference(conn: sqlite3.Connection, campaign: Campaign) -> str:
+    """The first difference between the stored cells and the campaign's (for the message)."""
+    from swarmcomm.campaign.design import cell_config_json
+
+    stored = dict(conn.execute("SELECT cell, config FROM cells"))
+    mine = {c.key: cell_config_json(c.config) for c in campaign.cells}
+    for key, text in mine.items():
+        if key not in stored:
+            return f"cell '{key}' is not in the database"
+        if stored[key] != text:
+            old, new = json.loads(stored[key]), json.loads(text)
+            name = next((k for k in new if old.get(k) != new.get(k)), "?")
+            return (f"cell '{key}' has {name}={old.get(name)!r} there and "
+                    f"{name}={new.get(name)!r} here")
+    extra = next(iter(set(stored) - set(mine)), None)
+    if extra is not None:
+        return f"the database has cell '{extra}', which this campaign lacks"
+    return "the campaign seed differs"
+
+
+def check_same_campaign(db_path: PathLike, campaign: Campaign) -> StoredCampaign | None:
+    """Check, read-only, that a database is empty or holds this campaign.
+
+    Returns
+    -------
+    StoredCampaign or None
+        The stored campaign, or None when the file does not exist or has no tables.
+
+    Raises
+    ------
+    ConfigError
+        The file is not a campaign database, or holds a different campaign.
+    """
+    p = Path(db_path)
+    if not p.exists():
+        return None
+    if not p.is_file():
+        raise ConfigError(f"{p} is not a file", field="db")
+    try:
+        with contextlib.closing(sqlite3.connect(f"file:{p.resolve()}?mode=ro", uri=True)) as c:
+            empty = c.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0] == 0
+    except sqlite3.DatabaseError as err:
+        raise ConfigError(f"{p} is not a swarmcomm campaign database ({err})", field="db") from None
+    if empty:
+        return None
+    with contextlib.closing(_open_readonly(p)) as conn:
+        stored = _stored(conn, p)
+        if stored.fingerprint != campaign.fingerprint or stored.seed != campaign.seed:
+            why = _definition_difference(conn, campaign)
+            raise ConfigError(
+                f"{p} holds a different campaign ('{stored.name}', seed {stored.seed}): {why}; "
+                "resume it with the same campaign file, or choose another --db", field="db")
+    return stored
+
+
+class ResultStore:
+    """The driver's connection to a results database (create, resume, write batches).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The database file (created when missing).
+    campaign : Campaign
+        The campaign; an existing database must hold the same one
+        (:func:`check_same_campaign`), and its replicate count is raised to the campaign's.
+    """
+
+    def __init__(self, path: PathLike, campaign: Campaign):
+        from swarmcomm import __version__
+
+        self.path = Path(path)
+        self.campaign = campaign
+        stored = check_same_campaign(self.path, campaign)
+        self.resumed_from = stored.version if stored is not None else None
+        self.conn = sqlite3.connect(self.path, timeout=60, isolation_level=None)
+        self.conn.execute("PRAGMA journal_mode=WAL")
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        self.version = __version__
+        if stored is None:
+            self._create()
+        elif campaign.trials > stored.trials:  # more replicates: the campaign is extended
+            definition = dict(stored.definition, trials=campaign.trials)
+            with self.transaction():
+                self.conn.execute("UPDATE campaign SET trials = ?, definition = ? WHERE id = 1",
+                                  (campaign.trials, json.dumps(definition)))
+        self._columns = {r[1] for r in self.conn.execute("PRAGMA table_info(trials)")}
+        self._cells = {c.key: c for c in campaign.cells}
+
+    @contextlib.contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """One atomic write: ``BEGIN IMMEDIATE`` ... ``COMMIT`` (rolled back on error)."""
+        self.conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield self.conn
+        except BaseException:
+            self.conn.execute("ROLLBACK")
+            raise
+        self.conn.execute("COMMIT")
+
+    def _create(self) -> None:
+        from swarmcomm.campaign.design import cell_config_json
+
+        c = self.campaign
+        factors = c.factor_columns
+        _check_column_names([*factors, *_metric_names()])
+        factor_sql = "".join(f", {_quote(f)}" for f in factors)
+        metric_sql = "".join(f", {_quote(m)} REAL" for m in _metric_names())
+        with self.transaction() as conn:
+            conn.execute(
+                "CREATE TABLE campaign (id INTEGER PRIMARY KEY CHECK (id = 1), "
+                "schema_version INTEGER NOT NULL, name TEXT NOT NULL, seed INTEGER NOT NULL, "
+                "trials INTEGER NOT NULL, fingerprint TEXT NOT NULL, definition TEXT NOT NULL, "
+                "factor_columns TEXT NOT NULL, version TEXT NOT NULL, started TEXT NOT NULL)")
+            conn.execute("CREATE TABLE cells (cell TEXT PRIMARY KEY, idx INTEGER NOT NULL, "
+                         "task TEXT NOT NULL, model TEXT NOT NULL, config TEXT NOT NULL)")
+            conn.execute(
+                "CREATE TABLE trials (key TEXT PRIMARY KEY, cell TEXT NOT NULL REFERENCES "
+                f"cells(cell), task TEXT NOT NULL, model TEXT NOT NULL, n_top INTEGER{factor_sql}, "
+                "replicate INTEGER NOT NULL, seed INTEGER NOT NULL, status TEXT NOT NULL CHECK "
+                f"(status IN ('done', 'failed')), wall_time REAL, error TEXT{metric_sql})")
+            conn.execute("CREATE INDEX trials_task_status ON trials(task, status)")
+            conn.execute("CREATE TABLE runs (id INTEGER PRIMARY KEY, started TEXT NOT NULL, "
+                         "finished TEXT, version TEXT NOT NULL, backend TEXT NOT NULL, "
+                         "workers INTEGER, done INTEGER NOT NULL DEFAULT 0, "
+                         "failed INTEGER NOT NULL DEFAULT 0, interrupted INTEGER)")
+            conn.execute("INSERT INTO campaign VALUES (1, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                         (SCHEMA_VERSION, c.name, c.seed, c.trials, c.fingerprint,
+                          json.dumps(c.definition()), json.dumps(factors), self.version, _now()))
+            conn.executemany("INSERT INTO cells VALUES (?, ?, ?, ?, ?)",
+                             [(cell.key, cell.index, cell.task, cell.model,
+                               cell_config_json(cell.config)) for cell in c.cells])
+
+    # --------------------------------------------------------------- queries
+    def finished_keys(self) -> set[str]:
+        """Keys of the trials stored as done (failed ones are run again)."""
+        return {r[0] for r in self.conn.execute("SELECT key FROM trials WHERE status = 'done'")}
+
+    def start_run(self, backend: str, workers: int | None) -> int:
+        """Record the start of a driver run; returns its id."""
+        with self.transaction() as conn:
+            cur = conn.execute("INSERT INTO runs (started, version, backend, workers) "
+                               "VALUES (?, ?, ?, ?)", (_now(), self.version, backend, workers))
+        return int(cur.lastrowid)
+
+    def finish_run(self, run_id: int, done: int, failed: int, interrupted: bool) -> None:
+        """Record the end of a driver run."""
+        with self.transaction() as conn:
+            conn.execute("UPDATE runs SET finished = ?, done = ?, failed = ?, interrupted = ? "
+                         "WHERE id = ?", (_now(), done, failed, int(interrupted), run_id))
+
+    # --------------------------------------------------------------- writing
+    def write(self, trials: Sequence[Trial], outcomes: Sequence[TrialOutcome]) -> None:
+        """Store the outcomes of a batch in one transaction (replacing failed rows)."""
+        by_key = {t.key: t for t in trials}
+        new = sorted({m for o in outcomes for m in o.metrics} - self._columns)
+        _check_column_names(new, taken=self._columns)
+        with self.transaction() as conn:
+            for name in new:
+                conn.execute(f"ALTER TABLE trials ADD COLUMN {_quote(name)} REAL")
+            self._columns.update(new)
+            for outcome in outcomes:
+                row = self._row(by_key[outcome.key], outcome)
+                cols = ", ".join(_quote(k) for k in row)
+                marks = ", ".join("?" * len(row))
+                conn.execute(f"INSERT OR REPLACE INTO trials ({cols}) VALUES ({marks})",
+                             list(row.values()))
+
+    def _row(self, trial: Trial, outcome: TrialOutcome) -> dict[str, Any]:
+        cell: Cell = trial.cell
+        row: dict[str, Any] = {"key": trial.key, "cell": cell.key, "task": cell.task,
+                               "model": cell.model}
+        row.update(cell.columns)
+        row.update(replicate=trial.replicate, seed=trial.seed, status=outcome.status,
+                   wall_time=outcome.wall_time, error=outcome.error)
+        for name, value in outcome.metrics.items():
+            row[name] = None if math.isnan(value) else float(value)
+        return row
+
+    def close(self) -> None:
+        """Close the connection (checkpointing the WAL into the database file)."""
+        self.conn.close()
+
+
+def _check_column_names(names: Sequence[str], taken: set[str] | None = None) -> None:
+    """Column names are case-insensitive in SQLite: refuse two that differ only by case."""
+    seen = {n.lower(): n for n in (taken or set())}
+    reserved = {c.lower() for c in (*HEAD_COLUMNS, *TRIAL_COLUMNS, "cell")}
+    for name in names:
+        low = name.lower()
+        if low in reserved and (taken is None or name not in taken):
+            raise ConfigError(f"result column '{name}' clashes with a reserved column",
+                              field=name)
+        if low in seen and seen[low] != name:
+            raise ConfigError(f"result columns '{seen[low]}' and '{name}' differ only by case "
+                              "(SQLite column names are case-insensitive)", field=name)
+        seen[low] = name

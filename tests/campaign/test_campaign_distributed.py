@@ -1,0 +1,87 @@
+"""Dask: the same campaign on a real local cluster gives the same database."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from swarmcomm.campaign.cli import main
+from swarmcomm.campaign.design import load_campaign
+from swarmcomm.campaign.runner import run_campaign
+
+from .conftest import assert_same_db, count_rows
+
+distributed = pytest.importorskip("distributed")
+
+pytestmark = pytest.mark.distributed
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """A LocalCluster of two single-threaded worker processes (with nannies)."""
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, silence_logs=40) as c:
+        yield c
+
+
+def test_local_cluster_gives_the_same_database(cluster, tiny, tmp_path):
+    reference = tmp_path / "reference.sqlite"
+    run_campaign(load_campaign(tiny), reference, workers=1)
+    db = tmp_path / "dask.sqlite"
+    assert main(["campaign", "run", str(tiny), "--db", str(db), "--no-progress",
+                 "--scheduler", cluster.scheduler_address]) == 0
+    assert_same_db(db, reference)
+
+    def kernel_loads() -> int:
+        # Loads from numba's on-disk cache plus compilations of the dynamics kernel in this
+        # worker process, over every batch it ran.
+        from swarmcomm.kernels.dynamics import advance_batch
+
+        stats = advance_batch.stats
+        return sum(stats.cache_hits.values()) + sum(stats.cache_misses.values())
+
+    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
+        loads = client.run(kernel_loads)
+    assert list(loads.values()) == [1, 1]  # 36 batches, the kernel compiled once per worker
+
+
+def test_unreachable_scheduler(tiny, tmp_path, capsys, monkeypatch):
+    import swarmcomm.campaign.runner as runner
+
+    monkeypatch.setattr(runner, "DASK_CONNECT_TIMEOUT", "1s")
+    db = tmp_path / "results.sqlite"
+    assert main(["campaign", "run", str(tiny), "--db", str(db),
+                 "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err
+    assert not db.exists()
+
+
+@pytest.mark.slow
+def test_killed_worker_has_its_batch_rerun(cluster, slow, tmp_path):
+    reference = tmp_path / "reference.sqlite"
+    run_campaign(load_campaign(slow), reference, workers=0)
+    db = tmp_path / "dask.sqlite"
+    result = {}
+
+    def drive():
+        result["report"] = run_campaign(load_campaign(slow), db,
+                                        scheduler=cluster.scheduler_address)
+
+    thread = threading.Thread(target=drive)
+    thread.start()
+    deadline = time.monotonic() + 120
+    while count_rows(db) < 2 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    with distributed.Client(cluster.scheduler_address, set_as_default=False) as client:
+        pid = next(iter(client.run(os.getpid).values()))
+        os.kill(pid, signal.SIGKILL)  # mid-batch; the nanny starts a new worker
+        assert count_rows(db) < load_campaign(slow).total_trials
+        thread.join(300)
+        assert pid not in client.run(os.getpid).values()
+    report = result["report"]
+    assert (report.failed, report.remaining) == (0, 0)
+    assert_same_db(db, reference)

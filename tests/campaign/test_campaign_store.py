@@ -1,0 +1,178 @@
+"""Store: the results database, load_results, status, export and re-running a stored trial."""
+
+from __future__ import annotations
+
+import math
+import sqlite3
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from swarmcomm.campaign.cli import main
+from swarmcomm.campaign.design import config_from_json, load_campaign, trial_seed
+from swarmcomm.campaign.runner import run_campaign
+from swarmcomm.campaign.store import (
+    campaign_status,
+    load_results,
+    read_campaign,
+    rerun,
+)
+from swarmcomm.config import ConfigError
+from swarmcomm.simulate import simulate
+
+from .conftest import file_digest, write_campaign
+
+
+@pytest.fixture
+def done_db(tiny, tmp_path):
+    """The TINY campaign, run in process."""
+    db = tmp_path / "results.sqlite"
+    report = run_campaign(load_campaign(tiny), db, workers=0)
+    assert (report.done, report.failed, report.remaining) == (72, 0, 0)
+    return db
+
+
+def test_load_results_columns(done_db):
+    frame = load_results(done_db)
+    assert list(frame.columns[:9]) == ["key", "task", "model", "n_top", "r_r", "r_o",
+                                       "r_o_ratio", "s", "replicate"]
+    assert list(frame.columns[9:13]) == ["seed", "status", "wall_time", "error"]
+    for metric in ("PF", "NCC", "L", "SCC", "PR", "DINF", "D", "I", "ASTK", "SSTK", "INF",
+                   "POL", "DEG"):
+        assert metric in frame.columns and frame[metric].dtype == float
+    assert len(frame) == 72 and frame["key"].is_unique
+    assert (frame["status"] == "done").all() and frame["error"].isna().all()
+    assert frame.loc[frame.model == "metric", "n_top"].isna().all()
+    assert set(frame.loc[frame.model == "topological", "n_top"]) == {3.0, 5.0}
+    assert set(frame["r_o"]) == {15.0, 20.0, 18.0, 24.0}
+    assert frame.loc[frame.task == "flock", "s"].isna().all()
+    assert frame.loc[frame.task == "flock", "NCC"].notna().all()
+    assert frame["seed"].dtype == np.int64
+    assert all(trial_seed(11, k) == s for k, s in zip(frame.key, frame.seed, strict=True))
+
+
+def test_stored_configuration(done_db):
+    stored = read_campaign(done_db)
+    assert (stored.name, stored.seed, stored.trials) == ("tiny", 11, 3)
+    assert stored.definition["tasks"]["flock"]["fixed"] == {"N": 16, "steps": 25}
+    with sqlite3.connect(done_db) as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        config = conn.execute("SELECT config FROM cells WHERE cell = ?",
+                              ("disperse/topological,n_top=5/r_o_ratio=2,r_r=12,s=0.5",)
+                              ).fetchone()[0]
+    cfg = config_from_json(config)
+    assert (cfg.task, cfg.comm.n_top, cfg.zones.r_o, cfg.params.s, cfg.steps) == (
+        "disperse", 5, 24.0, 0.5, 20)
+
+
+def test_rerun_reproduces_stored_metrics(done_db):
+    frame = load_results(done_db).set_index("key")
+    for key in (frame.index[0], frame.index[-1], frame.index[17]):
+        result = rerun(done_db, key)
+        assert result.metrics  # every metric equal, exactly
+        for name, value in result.metrics.items():
+            stored = frame.loc[key, name]
+            assert value == stored or (math.isnan(value) and math.isnan(stored)), name
+    # The stored seed with the cell's configuration, through the public simulate().
+    key = frame.index[5]
+    row = frame.loc[key]
+    again = simulate("flock", model="topological", seed=int(row.seed), N=16, steps=25,
+                     r_r=row.r_r, r_o=row.r_o, n_top=int(row.n_top))
+    assert again.metrics["D"] == row.D
+    with pytest.raises(ConfigError, match="no trial with key 'flock/metric/nope/0'"):
+        rerun(done_db, "flock/metric/nope/0")
+    with pytest.raises(ConfigError, match="did you mean"):
+        rerun(done_db, frame.index[0][:-1] + "9")
+
+
+def test_status_and_export(done_db, tmp_path, capsys):
+    status = campaign_status(done_db)
+    assert status.loc["flock"].tolist() == [12, 36, 36, 0, 0]
+    assert status.loc["disperse"].tolist() == [12, 36, 36, 0, 0]
+    assert main(["campaign", "status", "--db", str(done_db)]) == 0
+    out = capsys.readouterr().out
+    assert "flock" in out and "disperse" in out and "72" in out
+    frame = load_results(done_db)
+    for fmt in ("csv", "parquet"):
+        out_file = tmp_path / f"results.{fmt}"
+        assert main(["export", "--db", str(done_db), "--format", fmt, "--out",
+                     str(out_file)]) == 0
+        back = pd.read_csv(out_file) if fmt == "csv" else pd.read_parquet(out_file)
+        assert list(back.columns) == list(frame.columns) and len(back) == len(frame)
+        assert np.allclose(back["D"], frame["D"]) and (back["key"] == frame["key"]).all()
+    assert main(["export", "--db", str(done_db), "--out", str(tmp_path / "x.txt")]) == 2
+    assert "give --format csv or parquet" in capsys.readouterr().err
+
+
+def test_not_a_campaign_database(tmp_path, tiny, capsys):
+    missing = tmp_path / "missing.sqlite"
+    with pytest.raises(ConfigError, match="results database not found"):
+        load_results(missing)
+    other = tmp_path / "other.sqlite"
+    with sqlite3.connect(other) as conn:
+        conn.execute("CREATE TABLE t (x)")
+    with pytest.raises(ConfigError, match="not a swarmcomm campaign database"):
+        load_results(other)
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"not a database at all, not at all" * 100)
+    with pytest.raises(ConfigError, match="not a swarmcomm campaign database"):
+        load_results(junk)
+    before = file_digest(other), file_digest(junk)
+    for db in (other, junk):
+        assert main(["campaign", "run", str(tiny), "--db", str(db), "--workers", "0"]) == 2
+        assert "not a swarmcomm campaign database" in capsys.readouterr().err
+        assert main(["campaign", "status", "--db", str(db)]) == 2
+        assert "not a swarmcomm campaign database" in capsys.readouterr().err
+    assert (file_digest(other), file_digest(junk)) == before
+    assert main(["campaign", "status", "--db", str(missing)]) == 2
+    assert main(["export", "--db", str(missing), "--out", str(tmp_path / "a.csv")]) == 2
+    assert not missing.exists() and not (tmp_path / "a.csv").exists()
+
+
+def test_different_campaign_is_refused(done_db, tmp_path, capsys):
+    from .conftest import TINY
+
+    before = file_digest(done_db)
+    changed = write_campaign(tmp_path, TINY.replace("steps: 25", "steps: 26"), "changed.yaml")
+    assert main(["campaign", "run", str(changed), "--db", str(done_db), "--workers", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "holds a different campaign ('tiny', seed 11)" in err
+    assert "steps=25 there and steps=26 here" in err
+    reseeded = write_campaign(tmp_path, TINY.replace("seed: 11", "seed: 12"), "seed.yaml")
+    assert main(["campaign", "run", str(reseeded), "--db", str(done_db), "--workers", "0"]) == 2
+    assert "holds a different campaign" in capsys.readouterr().err
+    more = write_campaign(tmp_path, TINY.replace("[10, 12]", "[10, 12, 14]"), "more.yaml")
+    assert main(["campaign", "run", str(more), "--db", str(done_db), "--workers", "0"]) == 2
+    assert "is not in the database" in capsys.readouterr().err
+    assert file_digest(done_db) == before
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--trials", "0"], "--trials: must be at least 1"),
+    (["--workers", "-1"], "--workers must be at least 0"),
+    (["--batch-size", "0"], "--batch-size must be at least 1"),
+])
+def test_invalid_run_arguments(tiny, tmp_path, capsys, argv, needle):
+    db = tmp_path / "results.sqlite"
+    assert main(["campaign", "run", str(tiny), "--db", str(db), *argv]) == 2
+    assert needle in capsys.readouterr().err
+    assert not db.exists()
+
+
+def test_invalid_arguments_exit_2(tiny, tmp_path, capsys):
+    db = tmp_path / "results.sqlite"
+    for argv in (["campaign", "run", str(tiny)],  # --db missing: argparse
+                 ["campaign", "run", str(tiny), "--db", str(db), "--workers", "two"],
+                 ["campaign", "frobnicate"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+    capsys.readouterr()
+    assert main(["campaign", "run", str(tmp_path / "nope.yaml"), "--db", str(db)]) == 2
+    assert "campaign file not found" in capsys.readouterr().err
+    assert main(["campaign", "run", "papr", "--db", str(db)]) == 2
+    assert "no campaign file or preset named 'papr'" in capsys.readouterr().err
+    assert main(["campaign", "run", str(tiny), "--db", str(tmp_path / "no" / "r.sqlite")]) == 2
+    assert "directory of --db does not exist" in capsys.readouterr().err
+    assert not db.exists()
