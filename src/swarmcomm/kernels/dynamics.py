@@ -116,8 +116,8 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
             sx, sy = _unit(fx, fy)
             theta = h[i]
             if sx == 0.0 and sy == 0.0:
-                sx = math.cos(theta)
-                sy = math.sin(theta)
+                sx = cos_h[i]
+                sy = sin_h[i]
             dx = sx + ftask[b, i, 0]
             dy = sy + ftask[b, i, 1]
             for k in range(obstacles.shape[1]):
@@ -141,11 +141,14 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
             hx = math.cos(theta)
             hy = math.sin(theta)
             # Walls: reflect the heading of an agent near a wall and moving toward it.
+            bounce = False
             if (xi < margin + body_r and hx < 0.0) or (xi > width - margin - body_r and hx > 0.0):
                 hx = -hx
+                bounce = True
             if (yi < margin + body_r and hy < 0.0) or (yi > height - margin - body_r and hy > 0.0):
                 hy = -hy
-            theta = math.atan2(hy, hx)
+                bounce = True
+            theta = math.atan2(hy, hx) if bounce else wrap_angle(theta)
             nx = min(max(xi + speed * hx, lo_x), hi_x)
             ny = min(max(yi + speed * hy, lo_y), hi_y)
             for k in range(obstacles.shape[1]):

@@ -3,32 +3,42 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+
+@njit(cache=True)
+def components(uptr, uidx, n):
+    """Number of connected components of an undirected CSR graph (breadth-first search)."""
+    seen = np.zeros(n, np.bool_)
+    queue = np.empty(max(n, 1), np.int64)
+    comps = 0
+    for root in range(n):
+        if seen[root]:
+            continue
+        comps += 1
+        seen[root] = True
+        queue[0] = root
+        head = 0
+        tail = 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            for s in range(uptr[u], uptr[u + 1]):
+                v = uidx[s]
+                if not seen[v]:
+                    seen[v] = True
+                    queue[tail] = v
+                    tail += 1
+    return comps
 
 
 @njit(cache=True)
 def weak_components(indptr, indices, n):
-    """Number of weakly connected components of the graph on nodes 0..n-1."""
-    parent = np.arange(n)
-    comps = n
-    for i in range(n):
-        for s in range(indptr[i], indptr[i + 1]):
-            j = indices[s]
-            if j >= n:
-                continue
-            # Union-find with path halving, inline (calls passing arrays cost refcounting).
-            a = i
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            c = j
-            while parent[c] != c:
-                parent[c] = parent[parent[c]]
-                c = parent[c]
-            if a != c:
-                parent[a] = c
-                comps -= 1
-    return comps
+    """Number of weakly connected components of the directed graph on nodes 0..n-1."""
+    uptr, uidx = undirected(indptr, indices, n)
+    return components(uptr, uidx, n)
 
 
 @njit(cache=True)
@@ -69,18 +79,18 @@ def undirected(indptr, indices, n):
     return uptr, uidx[:w]
 
 
-_M1 = np.uint64(0x5555555555555555)
-_M2 = np.uint64(0x3333333333333333)
-_M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
-_H01 = np.uint64(0x0101010101010101)
+@intrinsic
+def _popcount(typingctx, x):
+    """Population count of a uint64 (LLVM ctpop: one POPCNT instruction where the CPU has it)."""
+    if not isinstance(x, types.Integer):
+        return None
+    sig = types.int64(x)
 
+    def codegen(context, builder, signature, args):
+        count = builder.ctpop(args[0])
+        return builder.zext(count, ir.IntType(64)) if count.type.width < 64 else count
 
-@njit(cache=True, inline="always")
-def _popcount(x):
-    x = x - ((x >> np.uint64(1)) & _M1)
-    x = (x & _M2) + ((x >> np.uint64(2)) & _M2)
-    x = (x + (x >> np.uint64(4))) & _M4
-    return int((x * _H01) >> np.uint64(56))
+    return sig, codegen
 
 
 @njit(cache=True)
@@ -148,8 +158,8 @@ def graph_metrics_batch(indptr, indices, n, out):
     for b in range(indptr.shape[0]):
         ip = indptr[b]
         ix = indices[b]
-        out[b, 0] = weak_components(ip, ix, n)
         uptr, uidx = undirected(ip, ix, n)
+        out[b, 0] = components(uptr, uidx, n)
         out[b, 1] = clustering(uptr, uidx, n)
         iso = 0
         for i in range(n):
