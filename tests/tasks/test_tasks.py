@@ -41,8 +41,9 @@ def test_determinism_per_task(task):
 
 
 def test_found_targets_stay_found():
-    r = simulate("targets", model="metric", seed=1, N=60, steps=400, N_t=30,
-                 record=list(range(0, 401, 20)))
+    # The topological swarm spreads out, so it finds targets within a few hundred iterations.
+    r = simulate("targets", model="topological", seed=1, N=60, steps=600, N_t=30,
+                 record=list(range(0, 601, 20)))
     found = np.array([f.task["found"] for f in r.frames])
     assert (np.diff(found.astype(int), axis=0) >= 0).all()
     assert found[-1].sum() > 0
