@@ -10,7 +10,7 @@ Conventions shared by every kernel:
 - The result is a batch of CSR graphs: ``indptr [B, n_src + 1]`` int64 and ``indices [B, cap]``
   int32, row ``i`` listing the nodes ``j`` in N_i (a link i -> j). A kernel returns ``nnz [B]``;
   when some ``nnz[b] > cap`` the indices were truncated and the caller must grow ``cap`` and call
-  again (:func:`swarmcomm.comm.base.run_batch_kernel` does this).
+  again (:meth:`swarmcomm.comm.base.Graph.fill` does this).
 """
 
 from __future__ import annotations
@@ -27,8 +27,9 @@ _EPS = 1e-9
 
 # ----------------------------------------------------------------------------- uniform grid
 @njit(cache=True)
-def _grid(pos, n, cs):
-    """Bucket ``n`` points into square cells of side >= ``cs``; returns the grid description."""
+def _grid(pos, n, cs, max_cells_per_node=4.0):
+    """Bucket ``n`` points into square cells of side >= ``cs``, at most about
+    ``max_cells_per_node * n`` cells; returns the grid description."""
     xmin = pos[0, 0]
     ymin = pos[0, 1]
     xmax = xmin
@@ -41,8 +42,8 @@ def _grid(pos, n, cs):
         ymin = min(ymin, y)
         ymax = max(ymax, y)
     span = max(xmax - xmin, ymax - ymin)
-    # Bound the cell count by ~4n so that sparse swarms cost no more than dense ones.
-    cs = max(cs, span / (2.0 * math.sqrt(n) + 1.0), 1e-6)
+    # Bound the cell count so that sparse swarms cost no more than dense ones.
+    cs = max(cs, span / (math.sqrt(max_cells_per_node * n) + 1.0), 1e-6)
     nx = int((xmax - xmin) / cs) + 1
     ny = int((ymax - ymin) / cs) + 1
     cell = np.empty(n, np.int64)
@@ -68,8 +69,9 @@ def _grid(pos, n, cs):
 @njit(cache=True)
 def metric_trial(pos, n_src, n, d_met, indptr, indices):
     """N_i = every other node within distance d_met (inclusive) of agent i."""
-    cs, xmin, ymin, nx, ny, cell, start, order = _grid(pos, n, d_met)
-    reach = int(math.ceil(d_met / cs))
+    cs, xmin, ymin, nx, ny, cell, start, order = _grid(pos, n, min(d_met, 1e300))
+    ratio = d_met / cs  # an infinite range reaches every cell
+    reach = nx + ny if ratio > nx + ny else int(math.ceil(ratio))
     r2 = d_met * d_met
     cap = indices.shape[0]
     nnz = 0
@@ -98,9 +100,55 @@ def metric_trial(pos, n_src, n, d_met, indptr, indices):
 
 
 # ----------------------------------------------------------------------------- topological
+# Grid of the topological kernel: about _TOPO_OCCUPANCY nodes per occupied cell, at most about
+# _TOPO_MAX_CELLS cells per node, and a first block of (2 _TOPO_BLOCK + 1)**2 cells per agent.
+_TOPO_OCCUPANCY = 0.75
+_TOPO_MAX_CELLS = 16.0
+_TOPO_BLOCK = 1
+
+
+@njit(cache=True, inline="always")
+def _topk_scan(xs, ys, js, s0, s1, xi, yi, i, k, best_d, best_j, count):
+    """Offer the nodes of cell-order slots [s0, s1) to the sorted top-k list (by (d2, j));
+    returns the new count."""
+    for s_ in range(s0, s1):
+        dx = xs[s_] - xi
+        dy = ys[s_] - yi
+        d2 = dx * dx + dy * dy
+        if count == k and d2 > best_d[k - 1]:
+            continue
+        j = js[s_]
+        if j == i:
+            continue
+        if count == k:
+            if d2 == best_d[k - 1] and j > best_j[k - 1]:
+                continue
+            q = k - 1
+        else:
+            q = count
+            count += 1
+        while q > 0 and (best_d[q - 1] > d2 or (best_d[q - 1] == d2 and best_j[q - 1] > j)):
+            best_d[q] = best_d[q - 1]
+            best_j[q] = best_j[q - 1]
+            q -= 1
+        best_d[q] = d2
+        best_j[q] = j
+    return count
+
+
 @njit(cache=True)
 def topological_trial(pos, n_src, n, n_top, indptr, indices):
-    """N_i = the n_top nearest other nodes (all of them when fewer); ties by index."""
+    """N_i = the n_top nearest other nodes (all of them when fewer); ties by index.
+
+    Ring search over a uniform grid. The cell size is fitted to where the swarm is, not to its
+    bounding box: a first grid sized for a uniform fill of the box counts its occupied cells,
+    and the cells are rescaled so that the occupied ones hold about _TOPO_OCCUPANCY nodes (a
+    clustered swarm would otherwise put dozens of nodes in each cell). Node coordinates are
+    stored in cell order, so that each row of the 3 x 3 block around the agent is one
+    contiguous run (its own row first); farther rings are scanned only while the k-th
+    distance found is not below the distance to the next ring, (r * cs)**2 (1 - 1e-9). The
+    top-k list is kept sorted by (squared distance, index), the reference's order.
+    """
     k = min(n_top, n - 1)
     indptr[0] = 0
     cap = indices.shape[0]
@@ -109,23 +157,39 @@ def topological_trial(pos, n_src, n, n_top, indptr, indices):
         for i in range(n_src):
             indptr[i + 1] = 0
         return 0
-    # Cells that hold about k nodes when the swarm fills its bounding box.
     xmin = pos[:n, 0].min()
     xmax = pos[:n, 0].max()
     ymin = pos[:n, 1].min()
     ymax = pos[:n, 1].max()
     area = max((xmax - xmin) * (ymax - ymin), 1e-6)
-    cs0 = math.sqrt(area * k / n) * 0.6
-    cs, xmin, ymin, nx, ny, cell, start, order = _grid(pos, n, cs0)
+    target = _TOPO_OCCUPANCY
+    cs0 = math.sqrt(area * target / n)
+    # Occupied cells of that grid (a clustered swarm fills few of them).
+    cs0 = max(cs0, max(xmax - xmin, ymax - ymin) / (math.sqrt(_TOPO_MAX_CELLS * n) + 1.0), 1e-6)
+    nx0 = int((xmax - xmin) / cs0) + 1
+    ny0 = int((ymax - ymin) / cs0) + 1
+    seen = np.zeros(nx0 * ny0, np.bool_)
+    occupied = 0
+    for i in range(n):
+        cx = min(int((pos[i, 0] - xmin) / cs0), nx0 - 1)
+        cy = min(int((pos[i, 1] - ymin) / cs0), ny0 - 1)
+        c = cy * nx0 + cx
+        occupied += 0 if seen[c] else 1
+        seen[c] = True
+    cs1 = cs0 * math.sqrt(target * occupied / n)
+    cs, xmin, ymin, nx, ny, cell, start, order = _grid(pos, n, min(cs1, cs0), _TOPO_MAX_CELLS)
+    xs = np.empty(n)
+    ys = np.empty(n)
+    js = np.empty(n, np.int64)
+    for s_ in range(n):
+        j = order[s_]
+        xs[s_] = pos[j, 0]
+        ys[s_] = pos[j, 1]
+        js[s_] = j
     best_d = np.empty(k, np.float64)
     best_j = np.empty(k, np.int64)
     rmax = max(nx, ny)
-    # Coordinates in cell order: the scans below read memory sequentially.
-    xs = np.empty(n)
-    ys = np.empty(n)
-    for s in range(n):
-        xs[s] = pos[order[s], 0]
-        ys[s] = pos[order[s], 1]
+    R0 = _TOPO_BLOCK
     for i in range(n_src):
         c = cell[i]
         cx = c % nx
@@ -133,50 +197,36 @@ def topological_trial(pos, n_src, n, n_top, indptr, indices):
         xi = pos[i, 0]
         yi = pos[i, 1]
         count = 0
-        for r in range(rmax + 1):
-            for gy in range(cy - r, cy + r + 1):
-                if gy < 0 or gy >= ny:
-                    continue
-                edge = gy == cy - r or gy == cy + r
-                step = 1 if edge else 2 * r
-                gx = cx - r
-                while gx <= cx + r:
-                    if 0 <= gx < nx:
-                        g = gy * nx + gx
-                        for s in range(start[g], start[g + 1]):
-                            dx = xs[s] - xi
-                            dy = ys[s] - yi
-                            d2 = dx * dx + dy * dy
-                            if count == k and d2 > best_d[k - 1]:
-                                continue
-                            j = order[s]
-                            if j == i:
-                                continue
-                            # Sorted insertion into the top-k list, ties by smaller index
-                            # (written inline: a call passing arrays costs refcounting).
-                            if count == k:
-                                if d2 > best_d[k - 1] or (d2 == best_d[k - 1]
-                                                          and j > best_j[k - 1]):
-                                    continue
-                                q = k - 1
-                            else:
-                                q = count
-                                count += 1
-                            while q > 0 and (best_d[q - 1] > d2 or (best_d[q - 1] == d2
-                                                                    and best_j[q - 1] > j)):
-                                best_d[q] = best_d[q - 1]
-                                best_j[q] = best_j[q - 1]
-                                q -= 1
-                            best_d[q] = d2
-                            best_j[q] = j
-                    if step == 0:
-                        break
-                    gx += step
+        r = R0
+        gx0 = max(cx - r, 0)
+        gx1 = min(cx + r, nx - 1)
+        # the agent's own row first, then the rows around it, nearest first
+        for o in range(2 * r + 1):
+            gy = cy + ((o + 1) >> 1) * (1 if o & 1 else -1)
+            if 0 <= gy < ny:
+                row = gy * nx
+                count = _topk_scan(xs, ys, js, start[row + gx0], start[row + gx1 + 1], xi, yi,
+                                   i, k, best_d, best_j, count)
+        while r < rmax:
             if count == k:
-                # Nodes in ring r + 1 are at least r * cs away.
+                # Nodes of ring r + 1 are at least r * cs away.
                 bound = r * cs * (1.0 - _EPS)
                 if best_d[k - 1] < bound * bound:
                     break
+            r += 1
+            gx0 = max(cx - r, 0)
+            gx1 = min(cx + r, nx - 1)
+            for gy in (cy - r, cy + r):
+                if 0 <= gy < ny:
+                    row = gy * nx
+                    count = _topk_scan(xs, ys, js, start[row + gx0], start[row + gx1 + 1], xi,
+                                       yi, i, k, best_d, best_j, count)
+            for gy in range(max(cy - r + 1, 0), min(cy + r - 1, ny - 1) + 1):
+                row = gy * nx
+                for gx in (cx - r, cx + r):
+                    if 0 <= gx < nx:
+                        count = _topk_scan(xs, ys, js, start[row + gx], start[row + gx + 1], xi,
+                                           yi, i, k, best_d, best_j, count)
         for q in range(count):
             if nnz < cap:
                 indices[nnz] = best_j[q]
@@ -186,16 +236,11 @@ def topological_trial(pos, n_src, n, n_top, indptr, indices):
 
 
 # ----------------------------------------------------------------------------- visual
-@njit(cache=True, inline="always")
-def _pseudo_angle(dx, dy):
-    """Monotone stand-in for atan2 in [0, 4) (the 'diamond angle'); no trigonometry."""
-    if dy >= 0.0:
-        if dx >= 0.0:
-            return dy / (dx + dy)
-        return 1.0 - dx / (-dx + dy)
-    if dx < 0.0:
-        return 2.0 - dy / (-dx - dy)
-    return 3.0 + dx / (dx - dy)
+# Angular bins: about _VIS_BINS per 200 nodes (a power of two, at least 64, at most
+# _VIS_BINS_MAX); distance shells: _VIS_SHELLS over the diagonal of the disks' bounding box.
+_VIS_BINS = 256
+_VIS_BINS_MAX = 1024
+_VIS_SHELLS = 128
 
 
 @njit(cache=True, inline="always")
@@ -215,39 +260,154 @@ def segment_blocked(px, py, qx, qy, cx, cy, r):
     return ex * ex + ey * ey < r * r
 
 
-@njit(cache=True)
-def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nbins, indptr, indices):
+@njit(cache=True, inline="always")
+def _pseudo_angle(dx, dy):
+    """Monotone stand-in for atan2 in [0, 4], counter-clockwise from the direction (0, -1):
+    1 + t for dx >= 0 and 3 - t for dx < 0, t = dy / (|dx| + |dy|). No trigonometry; its
+    derivative with respect to the true angle is 1 / (|cos| + |sin|)**2, in [1/2, 1]."""
+    t = dy / (abs(dx) + abs(dy))
+    return (3.0 - t) if dx < 0.0 else (1.0 + t)
+
+
+@njit(cache=True, error_model="numpy")
+def _tangent_bins(dx, dy, r, scale):
+    """Bins [lo, hi] (not wrapped) of the pseudo-angles of the disk (dx, dy, r) seen from the
+    origin: between its two tangent directions (exact up to rounding), widened by 1e-9; the
+    whole circle when the origin is (almost) inside the disk."""
+    d = math.sqrt(dx * dx + dy * dy)
+    s = r / d
+    if not s < 0.999999:
+        return 0, int(4.0 * scale) + 1
+    c = math.sqrt(1.0 - s * s)
+    a_lo = _pseudo_angle(dx * c + dy * s, dy * c - dx * s)
+    a_hi = _pseudo_angle(dx * c - dy * s, dy * c + dx * s)
+    if a_hi < a_lo:
+        a_hi += 4.0
+    return int(math.floor((a_lo - 1e-9) * scale)), int(math.floor((a_hi + 1e-9) * scale))
+
+
+@njit(cache=True, error_model="numpy")
+def _visual_lists(order, n_occ, ang, wid, ent_k, ent_n, head, nb, ox, oy, orad, xi, yi):
+    """Enter the occluders ``order[:n_occ]`` (nearest first) in the list of every angular bin
+    their interval touches, farthest first, so that every list runs nearest first.
+
+    ``ang`` and ``wid`` are the pseudo-angle of the centre and the conservative half-width, in
+    bins; a width >= 1e8 asks for the exact tangent interval (a disk close to the viewer).
+    Returns the number of entries, or -1 when ``ent_k`` is too small (nothing usable then).
+    """
+    mask = nb - 1
+    for b in range(nb):
+        head[b] = -1
+    n_ent = 0
+    cap = ent_k.shape[0]
+    for p in range(n_occ - 1, -1, -1):
+        k = order[p]
+        if wid[k] < 1e8:
+            lo = int(math.floor(ang[k] - wid[k]))
+            hi = int(math.floor(ang[k] + wid[k]))
+        else:
+            lo, hi = _tangent_bins(ox[k] - xi, oy[k] - yi, orad[k], nb / 4.0)
+        if hi - lo >= nb:
+            lo = 0
+            hi = nb - 1
+        if n_ent + hi - lo + 1 > cap:
+            return -1
+        for b in range(lo, hi + 1):
+            bb = b & mask
+            ent_k[n_ent] = k
+            ent_n[n_ent] = head[bb]
+            head[bb] = n_ent
+            n_ent += 1
+    return n_ent
+
+
+@njit(cache=True, error_model="numpy")
+def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr, indices):
     """N_i = nodes within d_vis, outside the blind spot, with an unoccluded line of sight.
 
     Exact for the centre-to-centre segment: j is hidden from i when some other disk (another
     node's body of radius ``body_r`` or a row of ``occ``) has its centre strictly closer to the
-    segment p_i-p_j than its radius. Occluders are bucketed by angular interval (pseudo-angle
-    bins widened by one bin for rounding), then every candidate occluder of j's bin that could
-    reach the segment is checked exactly with :func:`segment_blocked`.
+    segment p_i-p_j than its radius, decided by :func:`segment_blocked` (the reference's float
+    formula); range and view use the reference's formulas too. Every pruning step below only
+    skips disks that provably cannot block (bounds widened for rounding), and the first disk
+    found to block ends the search, so the result is the brute-force one, in index order.
+
+    Per viewer i, with ``nb`` angular bins of the pseudo-angle (:func:`_pseudo_angle`):
+
+    1. One vectorised pass over all disks: squared distance, distance, heading projection,
+       pseudo-angle of the centre and a conservative half-width w of the disk's angular
+       interval from q = r / (|dx| + |dy|), without square roots or trigonometry:
+       w = q (1 + e (2 + 5 e)), e = e0 + e0**3 / 2, e0 = sqrt(2) q, bounds
+       asin(s) / max(1, g - sqrt(2) asin(s))**2 for every g = (|dx| + |dy|) / d in
+       [1, sqrt(2)] and s = q g = r / d (the pseudo-angle's derivative is 1 / g**2 and g is
+       sqrt(2)-Lipschitz); it is used while e < 1/4, the exact tangent interval otherwise.
+       The same pass flags the candidates (in range and in view) and classifies every disk:
+       a distance shell of its near edge d - r; "contains the viewer" (d <= r (1 + 1e-9)
+       + 1e-9: tested against every candidate); or harmless (radius 0, near edge beyond
+       d_vis, or wholly in the blind spot: cos(angle) < cos(phi) - 1.6 r / d - 4e-9, so no
+       direction of its cone passes the view test).
+    2. Counting sort of the occluders by shell: nearest first.
+    3. Every occluder enters the list of every bin its (widened) interval touches, farthest
+       first, so that each bin lists its disks nearest first (:func:`_visual_lists`).
+    4. Candidates, pass 1 (independent iterations, no branches): the nearest disk of the
+       candidate's bin is tested; most hidden candidates end here.
+    5. Pass 2, for the rest: the disks containing the viewer, then the bin's list in order,
+       skipping disks whose near edge is beyond d_j and stopping at the first shell beyond
+       d_j's; the first disk that blocks hides j, none means j is visible.
+
+    A disk k that blocks i-j and does not contain p_i has the direction of p_j inside its
+    open tangent cone and its near edge d_k - r_k < d_j, so it is in j's bin list and not
+    skipped. Cost per viewer: O(M) plus the list entries (near disks span many bins) plus the
+    members walked (about two per candidate on realistic swarms).
     """
     m = n + n_occ
-    ox = np.empty(m)
-    oy = np.empty(m)
-    orad = np.empty(m)
+    # Disks: the nodes, then the rows of occ; row m is a sentinel of radius 0 (blocks nothing).
+    ox = np.zeros(m + 1)
+    oy = np.zeros(m + 1)
+    orad = np.zeros(m + 1)
     for k in range(n):
         ox[k] = pos[k, 0]
         oy[k] = pos[k, 1]
-        orad[k] = body_r
+        orad[k] = abs(body_r)
     for k in range(n_occ):
         ox[n + k] = occ[k, 0]
         oy[n + k] = occ[k, 1]
-        orad[n + k] = occ[k, 2]
-    dist = np.empty(m)
-    blo = np.empty(m, np.int64)
-    bhi = np.empty(m, np.int64)
-    bin_start = np.empty(nbins + 1, np.int64)
-    bin_fill = np.empty(nbins, np.int64)
-    members = np.empty(4 * m + 16, np.int64)
+        orad[n + k] = abs(occ[k, 2])
+    isnode = np.zeros(m)
+    isnode[:n] = 1.0
+    rr2 = np.empty(m)  # squared distance up to which a disk counts as containing the viewer
+    for k in range(m):
+        rr = orad[k] * (1.0 + _EPS) + _EPS
+        rr2[k] = rr * rr
+    nsh = _VIS_SHELLS
+    if m > 0:
+        reach = math.sqrt((ox[:m].max() - ox[:m].min()) ** 2 + (oy[:m].max() - oy[:m].min()) ** 2)
+    else:
+        reach = 0.0
+    inv_sh = nsh / (reach + 1e-9)
+    # Scratch, allocated once per trial.
+    d2a = np.empty(m)
+    da = np.empty(m)
+    ea = np.empty(m)  # near-edge distance d - r
+    ang = np.empty(m)  # pseudo-angle of the centre, in bins
+    wid = np.empty(m)  # conservative half-width, in bins (1e9: use the tangents)
+    fla = np.empty(m)  # 1: candidate
+    sha = np.empty(m)  # shell; nsh: contains the viewer; nsh + 1: harmless
+    shell = np.empty(m, np.int64)
+    order = np.empty(m, np.int64)
+    hist = np.empty(nsh + 2, np.int64)
     always = np.empty(m, np.int64)
+    cand = np.empty(m, np.int64)
+    unres = np.empty(m, np.int64)
+    ent_k = np.empty(8 * m + 64, np.int64)
+    ent_n = np.empty(8 * m + 64, np.int64)
+    lhead = np.empty(nb, np.int64)
     full_view = phi >= math.pi
     cphi = math.cos(phi)
     dv2 = d_vis * d_vis
-    scale = nbins / 4.0
+    scl = nb / 4.0
+    mask = nb - 1
+    lim_vis = d_vis + _EPS * (d_vis + 1.0)
     cap = indices.shape[0]
     nnz = 0
     indptr[0] = 0
@@ -256,81 +416,102 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nbins, ind
         yi = pos[i, 1]
         hx = math.cos(head[i])
         hy = math.sin(head[i])
-        # Pass 1: each occluder's distance and bin range.
-        n_always = 0
-        for b in range(nbins + 1):
-            bin_start[b] = 0
+        # 1. One vectorised pass over the disks.
         for k in range(m):
             dx = ox[k] - xi
             dy = oy[k] - yi
-            d = math.sqrt(dx * dx + dy * dy)
-            dist[k] = d
-            blo[k] = -1
-            if k == i:
-                continue
-            r = orad[k]
-            if d <= r * (1.0 + _EPS) + _EPS:
-                always[n_always] = k
-                n_always += 1
-                continue
-            c = math.sqrt(d * d - r * r) / d
-            s = r / d
-            a_lo = _pseudo_angle(dx * c + dy * s, dy * c - dx * s)
-            a_hi = _pseudo_angle(dx * c - dy * s, dy * c + dx * s)
-            lo = int(a_lo * scale) - 1
-            hi = int(a_hi * scale) + 1
-            if hi < lo:
-                hi += nbins
-            if lo < 0:  # keep bin indices non-negative (b % nbins below)
-                lo += nbins
-                hi += nbins
-            if hi - lo >= nbins:
-                lo = 0
-                hi = nbins - 1
-            blo[k] = lo
-            bhi[k] = hi
-            for b in range(lo, hi + 1):
-                bin_start[(b % nbins) + 1] += 1
-        for b in range(nbins):
-            bin_start[b + 1] += bin_start[b]
-        total = bin_start[nbins]
-        if total > members.shape[0]:
-            members = np.empty(2 * total, np.int64)
-        for b in range(nbins):
-            bin_fill[b] = bin_start[b]
-        for k in range(m):
-            if blo[k] < 0:
-                continue
-            for b in range(blo[k], bhi[k] + 1):
-                bb = b % nbins
-                members[bin_fill[bb]] = k
-                bin_fill[bb] += 1
-        # Pass 2: candidates.
-        for j in range(n):
-            if j == i:
-                continue
-            dx = pos[j, 0] - xi
-            dy = pos[j, 1] - yi
             d2 = dx * dx + dy * dy
-            if d2 > dv2:
-                continue
-            dij = dist[j]
-            if not full_view and hx * dx + hy * dy < dij * cphi - _EPS * dij:
-                continue
-            xj = pos[j, 0]
-            yj = pos[j, 1]
+            dot = hx * dx + hy * dy
+            d = math.sqrt(d2)
+            r = orad[k]
+            s1 = abs(dx) + abs(dy)
+            inv = 1.0 / max(s1, 1e-300)
+            t = dy * inv
+            a = (3.0 - t) if dx < 0.0 else (1.0 + t)
+            q = r * inv
+            e = 1.41422 * q
+            e = e + e * e * e * 0.5
+            w = q * (1.0 + e * (2.0 + 5.0 * e)) * (1.0 + 1e-9) + 1e-12
+            d2a[k] = d2
+            da[k] = d
+            ea[k] = d - r
+            ang[k] = a * scl
+            wid[k] = w * scl if e < 0.25 else 1e9
+            inview = full_view | (dot >= d * cphi - _EPS * d)
+            fla[k] = isnode[k] if (d2 <= dv2) & inview else 0.0
+            lhs = dot + 1.6 * r * (1.0 + 1e-6) + 4e-9 * d + 1e-12
+            ovis = full_view | (lhs >= d * cphi)
+            inside = d2 <= rr2[k]
+            isocc = (r > 0.0) & (d - r <= lim_vis) & (ovis | inside)
+            sh = min((d - r) * inv_sh, nsh - 1.0)
+            sh = nsh if inside else sh
+            sha[k] = sh if isocc else nsh + 1.0
+        fla[i] = 0.0
+        sha[i] = nsh + 1.0
+        # 2. Counting sort of the occluders by shell (branch-free), and the candidates.
+        for s_ in range(nsh + 2):
+            hist[s_] = 0
+        n_cand = 0
+        for k in range(m):
+            s_ = int(sha[k])
+            shell[k] = s_
+            hist[s_] += 1
+            cand[n_cand] = k
+            n_cand += 1 if fla[k] != 0.0 else 0
+        acc = 0
+        for s_ in range(nsh + 2):
+            c = hist[s_]
+            hist[s_] = acc
+            acc += c
+        for k in range(m):
+            s_ = shell[k]
+            order[hist[s_]] = k
+            hist[s_] += 1
+        n_occ_rel = hist[nsh - 1]
+        n_always = hist[nsh] - n_occ_rel
+        for p in range(n_always):
+            always[p] = order[n_occ_rel + p]
+        # 3. Bin lists, nearest first.
+        n_ent = _visual_lists(order, n_occ_rel, ang, wid, ent_k, ent_n, lhead, nb, ox, oy,
+                              orad, xi, yi)
+        while n_ent < 0:
+            grown = 2 * ent_k.shape[0]
+            ent_k = np.empty(grown, np.int64)
+            ent_n = np.empty(grown, np.int64)
+            n_ent = _visual_lists(order, n_occ_rel, ang, wid, ent_k, ent_n, lhead, nb, ox, oy,
+                                  orad, xi, yi)
+        # 4. Candidates, pass 1: the nearest disk of the bin.
+        n_un = 0
+        for p in range(n_cand):
+            j = cand[p]
+            e = lhead[min(int(ang[j]), mask)]
+            k = ent_k[e] if e >= 0 else m
+            k = m if k == j else k
+            hid = segment_blocked(xi, yi, ox[j], oy[j], ox[k], oy[k], orad[k])
+            unres[n_un] = j
+            n_un += 0 if hid else 1
+        # 5. Pass 2: the rest, exactly.
+        for p in range(n_un):
+            j = unres[p]
+            xj = ox[j]
+            yj = oy[j]
             hidden = False
             for q in range(n_always):
                 k = always[q]
                 if k != j and segment_blocked(xi, yi, xj, yj, ox[k], oy[k], orad[k]):
                     hidden = True
                     break
-            if not hidden and d2 > 0.0:
-                bj = min(int(_pseudo_angle(dx, dy) * scale), nbins - 1)
-                lim = dij + _EPS * (dij + 1.0)
-                for s in range(bin_start[bj], bin_start[bj + 1]):
-                    k = members[s]
-                    if k == j or dist[k] - orad[k] > lim:
+            if not hidden and d2a[j] > 0.0:
+                dj = da[j]
+                lim = dj + _EPS * (dj + 1.0)
+                slim = int(lim * inv_sh) + 1
+                e = lhead[min(int(ang[j]), mask)]
+                while e >= 0:
+                    k = ent_k[e]
+                    e = ent_n[e]
+                    if shell[k] > slim:
+                        break
+                    if k == j or ea[k] > lim:
                         continue
                     if segment_blocked(xi, yi, xj, yj, ox[k], oy[k], orad[k]):
                         hidden = True
@@ -359,12 +540,12 @@ def topological_batch(pos, n_src, n_top, indptr, indices, nnz):
 @njit(cache=True)
 def visual_batch(pos, head, n_src, occ, body_r, d_vis, phi, indptr, indices, nnz):
     n = pos.shape[1]
-    nbins = 16
-    while nbins < n and nbins < 256:
-        nbins *= 2
+    nb = 64
+    while nb < _VIS_BINS * n // 200 and nb < _VIS_BINS_MAX:
+        nb *= 2
     for b in range(pos.shape[0]):
         nnz[b] = visual_trial(pos[b], head[b], n_src, n, occ[b], occ.shape[1], body_r, d_vis,
-                              phi, nbins, indptr[b], indices[b])
+                              phi, nb, indptr[b], indices[b])
 
 
 @njit(cache=True)
