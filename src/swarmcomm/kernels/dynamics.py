@@ -68,6 +68,9 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
     hi_x = width - body_r
     lo_y = body_r
     hi_y = height - body_r
+    rr2 = r_r * r_r
+    ro2 = r_o * r_o
+    ra2 = r_a * r_a
     cos_h = np.empty(n)
     sin_h = np.empty(n)
     for b in range(n_b):
@@ -91,18 +94,21 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
                     continue
                 ex = p[j, 0] - xi
                 ey = p[j, 1] - yi
-                d = math.sqrt(ex * ex + ey * ey)
-                if d < r_r:
+                d2 = ex * ex + ey * ey
+                # Zones on squared distances: the orientation zone needs no square root.
+                if d2 < rr2:
                     n_rep += 1
-                    if d > 0.0:  # coincident agents give no direction (and no NaN)
-                        rx -= ex / d
-                        ry -= ey / d
-                elif d < r_o:
+                    if d2 > 0.0:  # coincident agents give no direction (and no NaN)
+                        inv = 1.0 / math.sqrt(d2)
+                        rx -= ex * inv
+                        ry -= ey * inv
+                elif d2 < ro2:
                     ox += cos_h[j]
                     oy += sin_h[j]
-                elif d < r_a:
-                    ax += ex / d
-                    ay += ey / d
+                elif d2 < ra2:
+                    inv = 1.0 / math.sqrt(d2)
+                    ax += ex * inv
+                    ay += ey * inv
             ux, uy = _unit(rx, ry)
             fx = w_r * ux
             fy = w_r * uy
