@@ -53,7 +53,7 @@ def run_bench(models: Sequence[str], sizes: Sequence[int], seconds: float = 1.0,
         for n in sizes:
             rate = measure(model, n, seconds)
             results[(model, n)] = rate
-            row.append(f"{rate / 1e6:>9.2f}M")
+            row.append(f"{rate / 1e6:>9.3g}M")
         target = SPEC_TARGETS.get(model)
         note = f"   >= {target / 1e6:.1f}M" if target else ""
         out(f"{model:>12} " + " ".join(row) + note)
