@@ -239,19 +239,10 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Stand-alone entry point with the same subcommands and exit codes as ``swarmcomm``."""
-    parser = argparse.ArgumentParser(prog="swarmcomm", allow_abbrev=False)
-    add_parsers(parser.add_subparsers(dest="command", required=True, metavar="COMMAND"))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except ConfigError as err:
-        print(f"swarmcomm: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("swarmcomm: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    """Entry point for ``python -m swarmcomm.campaign.cli``: the ``swarmcomm`` command itself."""
+    from swarmcomm.cli import main as swarmcomm_main
 
+    return swarmcomm_main(argv)
 
 if __name__ == "__main__":
     sys.exit(main())
