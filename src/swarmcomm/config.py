@@ -209,7 +209,7 @@ def flat_fields(task: str | None = None) -> dict[str, Any]:
     return fields
 
 
-def _describe(err: ValidationError) -> str:
+def _describe(err: ValidationError) -> tuple[str | None, str]:
     first = err.errors()[0]
     loc = [str(p) for p in first.get("loc", ()) if not str(p).isdigit()]
     name = loc[-1] if loc else None
