@@ -59,3 +59,39 @@ def test_dense_graph_uses_bitsets_and_agrees():
     np.fill_diagonal(A, False)
     G = _nx(A)
     assert clustering_coefficient(A) == pytest.approx(nx.average_clustering(G.to_undirected()))
+
+
+@st.composite
+def csr_graphs(draw):
+    """A directed CSR graph on n agents plus up to 2 non-member nodes, with self-links and
+    repeated links (which both formulations must ignore)."""
+    n = draw(st.integers(1, 300))
+    extra = draw(st.integers(0, 2))
+    density = draw(st.sampled_from([0.0, 0.01, 0.05, 0.3, 0.9]))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31 - 1)))
+    rows = []
+    for _ in range(n):
+        k = rng.binomial(n + extra, density)
+        rows.append(np.sort(rng.integers(0, n + extra, k)))
+    indptr = np.zeros(n + 1, np.int64)
+    indptr[1:] = np.cumsum([len(r) for r in rows])
+    indices = np.concatenate(rows + [np.zeros(3)]).astype(np.int32)
+    return n, indptr, indices
+
+
+@settings(max_examples=150, deadline=None)
+@given(csr_graphs())
+def test_bitset_metrics_equal_the_list_path_bit_for_bit(graph):
+    from swarmcomm.kernels.graph import graph_metrics_bits, graph_metrics_lists
+
+    n, indptr, indices = graph
+    fast, slow = np.zeros(4), np.zeros(4)
+    graph_metrics_bits(indptr, indices, n, np.empty((n, (n + 63) // 64), np.uint64), fast)
+    graph_metrics_lists(indptr, indices, n, slow)
+    assert fast.tolist() == slow.tolist()  # exact, not approximate
+    A = np.zeros((n, n), bool)
+    for i in range(n):
+        js = indices[indptr[i]:indptr[i + 1]]
+        A[i, js[js < n]] = True
+    np.fill_diagonal(A, False)
+    assert fast[0] == nx.number_weakly_connected_components(_nx(A))

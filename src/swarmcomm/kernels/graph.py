@@ -1,4 +1,19 @@
-"""Compiled graph metrics on CSR neighbour graphs (agents only; non-member nodes ignored)."""
+"""Compiled graph metrics on CSR neighbour graphs (agents only; non-member nodes ignored).
+
+Two exact formulations of the per-iteration metrics (weak components, mean clustering
+coefficient, isolated fraction, mean degree):
+
+- :func:`graph_metrics_lists`: an undirected CSR graph, breadth-first search and a stamp array
+  or bitset rows for the triangles (the general path, any swarm size);
+- :func:`graph_metrics_bits`: the undirected adjacency as bitset rows (``ceil(n / 64)`` words
+  each) built straight from the directed CSR; components by a breadth-first search over words
+  (n x words operations), triangles by popcounts of row intersections, each unordered linked
+  pair once. Integer counts are identical, and the clustering sum runs over the agents in the
+  same order with the same float operations, so the results are equal bit for bit; it is the
+  fast path up to :data:`BITSET_MAX_N` agents.
+
+:func:`graph_metrics_batch` chooses between them.
+"""
 
 from __future__ import annotations
 
@@ -143,6 +158,130 @@ def clustering(uptr, uidx, n):
     return total / n
 
 
+@intrinsic
+def _ctz(typingctx, x):
+    """Count of trailing zero bits of a non-zero uint64 (LLVM cttz: one TZCNT/BSF)."""
+    if not isinstance(x, types.Integer):
+        return None
+    sig = types.int64(x)
+
+    def codegen(context, builder, signature, args):
+        count = builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
+        return builder.zext(count, ir.IntType(64)) if count.type.width < 64 else count
+
+    return sig, codegen
+
+
+#: Largest swarm for which :func:`graph_metrics_batch` uses bitset rows (8 words per row).
+BITSET_MAX_N = 512
+
+
+@njit(cache=True)
+def graph_metrics_bits(ip, ix, n, bits, out):
+    """Graph metrics of one directed CSR graph with bitset rows.
+
+    Parameters
+    ----------
+    ip : [n + 1] int64; ix : [nnz] int32
+        The neighbour graph (rows are the n agents; indices >= n are non-member nodes).
+    bits : [n, words] uint64
+        Scratch, words >= ceil(n / 64) (overwritten).
+    out : [4] float64
+        Receives weak components, mean clustering coefficient, isolated fraction, mean degree.
+    """
+    words = (n + 63) // 64
+    for i in range(n):
+        for w in range(words):
+            bits[i, w] = 0
+    one = np.uint64(1)
+    for i in range(n):
+        for s in range(ip[i], ip[i + 1]):
+            j = ix[s]
+            if j < n and j != i:
+                bits[i, j >> 6] |= one << np.uint64(j & 63)
+                bits[j, i >> 6] |= one << np.uint64(i & 63)
+    # Weak components: breadth-first search, a frontier word at a time.
+    seen = np.zeros(words, np.uint64)
+    queue = np.empty(max(n, 1), np.int64)
+    comps = 0
+    for root in range(n):
+        if seen[root >> 6] & (one << np.uint64(root & 63)):
+            continue
+        comps += 1
+        seen[root >> 6] |= one << np.uint64(root & 63)
+        queue[0] = root
+        head = 0
+        tail = 1
+        while head < tail:
+            u = queue[head]
+            head += 1
+            for w in range(words):
+                new = bits[u, w] & ~seen[w]
+                if new:
+                    seen[w] |= new
+                    while new:
+                        queue[tail] = (w << 6) + _ctz(new)
+                        tail += 1
+                        new &= new - one
+    # Clustering: links among i's neighbours = sum over neighbours u of |N(i) & N(u)|; the
+    # term is symmetric in (i, u), so each linked pair is intersected once.
+    links = np.zeros(n, np.int64)
+    deg = np.zeros(n, np.int64)
+    for i in range(n):
+        k = 0
+        for w in range(words):
+            k += _popcount(bits[i, w])
+        deg[i] = k
+    for i in range(n):
+        if deg[i] < 2:
+            continue
+        for w in range(i >> 6, words):
+            row = bits[i, w]
+            if w == i >> 6:  # only neighbours u > i
+                row &= ~((one << np.uint64((i & 63) + 1)) - one) if (i & 63) < 63 else np.uint64(0)
+            while row:
+                u = (w << 6) + _ctz(row)
+                row &= row - one
+                if deg[u] < 2:
+                    continue
+                c = 0
+                for v in range(words):
+                    c += _popcount(bits[i, v] & bits[u, v])
+                links[i] += c
+                links[u] += c
+    total = 0.0
+    for i in range(n):
+        k = deg[i]
+        if k < 2:
+            continue
+        total += links[i] / (k * (k - 1.0))  # each neighbour pair was counted twice
+    out[0] = comps
+    out[1] = total / n if n > 0 else 0.0
+    iso = 0
+    for i in range(n):
+        if ip[i + 1] == ip[i]:
+            iso += 1
+    out[2] = iso / n
+    out[3] = ip[n] / n
+
+
+@njit(cache=True)
+def graph_metrics_lists(ip, ix, n, out):
+    """Graph metrics of one directed CSR graph through an undirected CSR copy (any n).
+
+    Same parameters and results as :func:`graph_metrics_bits`.
+    """
+    uptr, uidx = undirected(ip, ix, n)
+    out[0] = components(uptr, uidx, n)
+    out[1] = clustering(uptr, uidx, n)
+    iso = 0
+    for i in range(n):
+        if ip[i + 1] == ip[i]:
+            iso += 1
+    out[2] = iso / n
+    out[3] = ip[n] / n
+
+
 @njit(cache=True)
 def graph_metrics_batch(indptr, indices, n, out):
     """Per-trial graph metrics of a batch.
@@ -155,15 +294,10 @@ def graph_metrics_batch(indptr, indices, n, out):
         Receives, per trial: weak components, mean clustering coefficient, fraction of agents
         with an empty N_i, mean out-degree (links per agent, non-member nodes included).
     """
-    for b in range(indptr.shape[0]):
-        ip = indptr[b]
-        ix = indices[b]
-        uptr, uidx = undirected(ip, ix, n)
-        out[b, 0] = components(uptr, uidx, n)
-        out[b, 1] = clustering(uptr, uidx, n)
-        iso = 0
-        for i in range(n):
-            if ip[i + 1] == ip[i]:
-                iso += 1
-        out[b, 2] = iso / n
-        out[b, 3] = ip[n] / n
+    if n <= BITSET_MAX_N:
+        bits = np.empty((max(n, 1), (n + 63) // 64 + 1), np.uint64)
+        for b in range(indptr.shape[0]):
+            graph_metrics_bits(indptr[b], indices[b], n, bits, out[b])
+    else:
+        for b in range(indptr.shape[0]):
+            graph_metrics_lists(indptr[b], indices[b], n, out[b])
