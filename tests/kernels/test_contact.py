@@ -109,3 +109,55 @@ def test_batch_records_running_maximum_and_cap():
     resolve_batch(pos, np.zeros((2, 0, 3)), 40.0, 40.0, 2.0, 1, TOL, deepest)
     assert deepest[0] > TOL  # the cap of one sweep leaves overlaps, and OVL shows them
     assert deepest[1] == 7.0
+
+
+@st.composite
+def trial_states(draw):
+    """States like a trial's: dense clusters and spread swarms, solids, walls, coincidences."""
+    pos, solids, side = draw(packings())
+    if len(pos) > 4 and draw(st.booleans()):
+        rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+        centre = rng.uniform(0.3 * side, 0.7 * side, 2)
+        pos = centre + rng.normal(0, draw(st.sampled_from([2 * R, 5 * R])), pos.shape)
+    return pos, solids, side
+
+
+@settings(max_examples=200, deadline=None)
+@given(trial_states(), st.sampled_from([1, 3, 40, 400]))
+def test_fast_path_equals_the_plain_kernel_bit_for_bit(case, cap):
+    from tests.reference.contact_plain import resolve_trial_plain
+
+    pos, solids, side = case
+    fast, plain = pos.copy(), pos.copy()
+    left = resolve_trial(fast, solids, side, side, R, cap, TOL)
+    left_plain = resolve_trial_plain(plain, solids, side, side, R, cap, TOL)
+    assert np.array_equal(fast, plain)
+    assert left == left_plain
+
+
+def test_fast_path_equals_plain_over_a_whole_trial():
+    """Many iterations of real trials, swarms packing against obstacles and walls."""
+    import sys
+
+    from swarmcomm.configure import make_config
+    from tests.reference.contact_plain import resolve_trial_plain
+
+    sim = sys.modules["swarmcomm.simulate"]
+    calls = []
+
+    def both(pos, solids, width, height, body_r, sweeps, tol, deepest):
+        plain = pos.copy()
+        for b in range(len(pos)):
+            left = resolve_trial_plain(plain[b], solids[b], width, height, body_r, sweeps, tol)
+            calls.append(left)
+        resolve_batch(pos, solids, width, height, body_r, sweeps, tol, deepest)
+        assert np.array_equal(pos, plain)
+
+    sim.resolve_batch = both
+    try:
+        for task in ("targets", "avoid", "follow"):
+            sim.simulate_batch(make_config(task, model="metric", N=120, steps=150, r_r=10.0),
+                               [1, 2])
+    finally:
+        sim.resolve_batch = resolve_batch
+    assert len(calls) > 900

@@ -20,6 +20,17 @@ them), overlaps are removed by repeated *sweeps* (docs/model.md section 2):
 The result depends only on the positions, never on the grid (the grid only finds the candidate
 pairs, all of them), so it is checked exactly against a plain-Python reference. When nothing
 touches, a call costs one grid pass and one sweep per trial.
+
+Fast path (equal bit for bit to the plain one, ``tests/reference/contact_plain.py``): the list
+of step 1 is not rebuilt from a grid each time. A wider *superset* (pairs closer than
+``2 body_r +`` :data:`WIDE` ``body_r``, in lexicographic order) is built from the grid once and
+filtered by the exact test whenever step 1 asks for a new list; it holds every pair the exact
+list can need while no agent has moved more than ``(WIDE - SKIN) body_r / 2`` since it was
+built, else it is rebuilt. Likewise each agent keeps the solid disks within ``reach +``
+:data:`WIDE` ``body_r`` of it when the call starts, and tests only those while it stays within
+``WIDE body_r / 2`` of that place (all of them otherwise): a skipped disk provably cannot
+overlap it. The sweeps then visit the same pairs and disks in the same order with the same
+arithmetic.
 """
 
 from __future__ import annotations
@@ -43,6 +54,10 @@ SKIN = 0.5
 #: In a packed cluster of 200 it halves the sweeps needed (about 38 instead of 100 at 0.001);
 #: the gap it leaves, 0.15 px for 3 px bodies, is invisible and far below every zone radius.
 SLACK = 0.05
+
+#: Skin of the superset pair list and of the per-agent solid lists, as a fraction of the body
+#: radius (the fast path's only parameter; results do not depend on it).
+WIDE = 3.0
 
 _GOLDEN = 0.6180339887498949
 _SILVER = 0.4142135623730950
@@ -147,6 +162,115 @@ def _solid_overlap(pos, solids, width, height, body_r):
 
 
 @njit(cache=True)
+def _superset(pos, reach, sptr, sidx):
+    """Pairs i < j closer than ``reach``, as rows: ``sidx[sptr[i]:sptr[i + 1]]`` holds i's
+    partners j in increasing order. Returns the number of pairs (``sidx`` is truncated when
+    that exceeds its length: grow it and call again).
+
+    The partners are found in increasing j (each j looks back at the nodes i < j of its 3 x 3
+    cell block), so a stable counting sort by i leaves every row sorted.
+    """
+    n = pos.shape[0]
+    _, _, _, nx, ny, cell, start, order = _grid(pos, n, reach, 16.0)
+    xs = np.empty(n)
+    ys = np.empty(n)
+    for s in range(n):
+        xs[s] = pos[order[s], 0]
+        ys[s] = pos[order[s], 1]
+    lim2 = reach * reach
+    cap = sidx.shape[0]
+    first = np.empty(cap, np.int64)  # the i of each pair, in order of discovery
+    second = np.empty(cap, np.int64)
+    rows = np.zeros(n + 1, np.int64)
+    count = 0
+    for j in range(n):
+        cx = cell[j] % nx
+        cy = cell[j] // nx
+        xj = pos[j, 0]
+        yj = pos[j, 1]
+        for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
+            for g in range(gy * nx + max(cx - 1, 0), gy * nx + min(cx + 1, nx - 1) + 1):
+                for s in range(start[g], start[g + 1]):
+                    i = order[s]
+                    if i >= j:
+                        continue
+                    dx = xj - xs[s]
+                    dy = yj - ys[s]
+                    if dx * dx + dy * dy >= lim2:
+                        continue
+                    if count < cap:
+                        first[count] = i
+                        second[count] = j
+                        rows[i + 1] += 1
+                    count += 1
+    if count > cap:
+        return count
+    for i in range(n):
+        rows[i + 1] += rows[i]
+    sptr[:] = rows
+    for q in range(count):
+        i = first[q]
+        sidx[rows[i]] = second[q]
+        rows[i] += 1
+    return count
+
+
+@njit(cache=True)
+def _filter(pos, sptr, sidx, lim, pi_, pj_):
+    """The exact candidate list (pairs closer than ``lim``, lexicographic) from the superset."""
+    lim2 = lim * lim
+    count = 0
+    for i in range(pos.shape[0]):
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        for s in range(sptr[i], sptr[i + 1]):
+            j = sidx[s]
+            dx = pos[j, 0] - xi
+            dy = pos[j, 1] - yi
+            if dx * dx + dy * dy < lim2:
+                pi_[count] = i
+                pj_[count] = j
+                count += 1
+    return count
+
+
+@njit(cache=True)
+def _near_solids(pos, solids, body_r, wide, kptr, kidx):
+    """Per agent, the solid disks (radius > 0) within ``reach + wide`` of it, in order."""
+    count = 0
+    kptr[0] = 0
+    for i in range(pos.shape[0]):
+        for k in range(solids.shape[0]):
+            if solids[k, 2] <= 0.0:
+                continue
+            dx = pos[i, 0] - solids[k, 0]
+            dy = pos[i, 1] - solids[k, 1]
+            reach = solids[k, 2] + body_r + wide
+            if dx * dx + dy * dy < reach * reach:
+                kidx[count] = k
+                count += 1
+        kptr[i + 1] = count
+
+
+@njit(cache=True, inline="always")
+def _push_out(x, y, solids, k, i, n, body_r, slack, tol):
+    """Project (x, y) out of solid k when it overlaps deeper than tol; -> (x, y, moved)."""
+    dx = x - solids[k, 0]
+    dy = y - solids[k, 1]
+    reach = solids[k, 2] + body_r
+    d2 = dx * dx + dy * dy
+    if d2 < (reach - tol) * (reach - tol):
+        d = math.sqrt(d2)
+        if d > 0.0:
+            ux = dx / d
+            uy = dy / d
+        else:
+            ux, uy = pair_direction(i, n + k)
+        return solids[k, 0] + ux * (reach + slack), solids[k, 1] + uy * (reach + slack), True
+    return x, y, False
+
+
+@njit(cache=True)
 def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
     """Remove the overlaps of one trial, in place.
 
@@ -174,22 +298,44 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
     d_min = 2.0 * body_r
     skin = SKIN * body_r
     slack = SLACK * body_r
+    wide = WIDE * body_r
+    sup = d_min + 1.001 * wide  # a margin over rounding for the validity bound below
     lo_x = body_r
     hi_x = width - body_r
     lo_y = body_r
     hi_y = height - body_r
-    pi_ = np.empty(8 * n, np.int64)
-    pj_ = np.empty(8 * n, np.int64)
+    n_k = solids.shape[0]
+    # The superset of the candidate pairs, and each agent's nearby solids.
+    ref0 = pos.copy()
+    sptr = np.empty(n + 1, np.int64)
+    sidx = np.empty(16 * n, np.int64)
+    n_sup = _superset(pos, sup, sptr, sidx)
+    if n_sup > sidx.shape[0]:
+        sidx = np.empty(2 * n_sup, np.int64)
+        n_sup = _superset(pos, sup, sptr, sidx)
+    kptr = np.empty(n + 1, np.int64)
+    kidx = np.empty(max(n * n_k, 1), np.int64)
+    _near_solids(pos, solids, body_r, wide, kptr, kidx)
+    ks_lim2 = (0.5 * wide) * (0.5 * wide)
+    pi_ = np.empty(max(n_sup, 1), np.int64)
+    pj_ = np.empty(max(n_sup, 1), np.int64)
     ref = pos.copy()
-    count = _candidates(pos, d_min, skin, pi_, pj_)
+    count = _filter(pos, sptr, sidx, d_min + skin, pi_, pj_)
     touch2 = (d_min - tol) * (d_min - tol)
     sweep = 0
     while True:
-        if count > pi_.shape[0] or _moved_beyond(pos, ref, 0.5 * skin):
-            if count > pi_.shape[0]:
-                pi_ = np.empty(2 * count, np.int64)
-                pj_ = np.empty(2 * count, np.int64)
-            count = _candidates(pos, d_min, skin, pi_, pj_)
+        if _moved_beyond(pos, ref, 0.5 * skin):
+            if _moved_beyond(pos, ref0, 0.5 * (wide - skin)):
+                n_sup = _superset(pos, sup, sptr, sidx)
+                if n_sup > sidx.shape[0]:
+                    sidx = np.empty(2 * n_sup, np.int64)
+                    n_sup = _superset(pos, sup, sptr, sidx)
+                if n_sup > pi_.shape[0]:
+                    pi_ = np.empty(n_sup, np.int64)
+                    pj_ = np.empty(n_sup, np.int64)
+                ref0[:] = pos
+                _near_solids(pos, solids, body_r, wide, kptr, kidx)
+            count = _filter(pos, sptr, sidx, d_min + skin, pi_, pj_)
             ref[:] = pos
             continue
         if sweep >= max_sweeps:
@@ -219,23 +365,29 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
         for i in range(n):
             x = pos[i, 0]
             y = pos[i, 1]
-            for k in range(solids.shape[0]):
-                if solids[k, 2] <= 0.0:
-                    continue
-                dx = x - solids[k, 0]
-                dy = y - solids[k, 1]
-                reach = solids[k, 2] + body_r
-                d2 = dx * dx + dy * dy
-                if d2 < (reach - tol) * (reach - tol):
-                    d = math.sqrt(d2)
-                    if d > 0.0:
-                        ux = dx / d
-                        uy = dy / d
-                    else:
-                        ux, uy = pair_direction(i, n + k)
-                    x = solids[k, 0] + ux * (reach + slack)
-                    y = solids[k, 1] + uy * (reach + slack)
-                    moved = True
+            if n_k > 0:
+                # The agent's nearby solids while it stays near where they were listed (a
+                # disk not listed is then farther than reach + wide / 2); all of them else.
+                k = 0
+                s = kptr[i]
+                while True:
+                    ex = x - ref0[i, 0]
+                    ey = y - ref0[i, 1]
+                    if ex * ex + ey * ey >= ks_lim2:
+                        break
+                    if s >= kptr[i + 1]:
+                        k = n_k
+                        break
+                    k = kidx[s]
+                    s += 1
+                    x, y, hit = _push_out(x, y, solids, k, i, n, body_r, slack, tol)
+                    moved = moved or hit
+                    k += 1
+                for kk in range(k, n_k):
+                    if solids[kk, 2] <= 0.0:
+                        continue
+                    x, y, hit = _push_out(x, y, solids, kk, i, n, body_r, slack, tol)
+                    moved = moved or hit
             if x < lo_x or x > hi_x or y < lo_y or y > hi_y:
                 x = min(max(x, lo_x), hi_x)
                 y = min(max(y, lo_y), hi_y)
