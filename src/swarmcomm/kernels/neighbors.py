@@ -239,10 +239,10 @@ def topological_trial(pos, n_src, n, n_top, indptr, indices):
 
 
 # ----------------------------------------------------------------------------- visual
-# Angular bins: about _VIS_BINS per 200 nodes (a power of two, at least 64, at most
-# _VIS_BINS_MAX); distance shells: _VIS_SHELLS over the diagonal of the disks' bounding box.
-_VIS_BINS = 256
-_VIS_BINS_MAX = 1024
+# Angular bins: _VIS_BINS (a power of two; 64 measured fastest from N = 100 to 1000 against
+# 128 to 1024: fewer entries for the wide near disks outweigh longer lists); distance shells:
+# _VIS_SHELLS over the diagonal of the disks' bounding box.
+_VIS_BINS = 64
 _VIS_SHELLS = 128
 
 
@@ -543,9 +543,7 @@ def topological_batch(pos, n_src, n_top, indptr, indices, nnz):
 @njit(cache=True)
 def visual_batch(pos, head, n_src, occ, body_r, d_vis, phi, indptr, indices, nnz):
     n = pos.shape[1]
-    nb = 64
-    while nb < _VIS_BINS * n // 200 and nb < _VIS_BINS_MAX:
-        nb *= 2
+    nb = _VIS_BINS
     for b in range(pos.shape[0]):
         nnz[b] = visual_trial(pos[b], head[b], n_src, n, occ[b], occ.shape[1], body_r, d_vis,
                               phi, nb, indptr[b], indices[b])
