@@ -38,7 +38,12 @@ def wrap_angle(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@njit(cache=True)
+#: Relative margin of the squared-distance prefilter before an obstacle's exact distance test
+#: (far larger than rounding, so the prefilter never changes a decision).
+_PREFILTER = 1e-7
+
+
+@njit(cache=True, error_model="numpy")  # every division is guarded: no error to raise
 def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
                   width, height, body_r, speed, noise_sigma, max_turn, margin, w_obstacle,
                   r_r, r_o, r_a, w_r, w_o, w_a, form, out_pos, out_head):
@@ -137,6 +142,9 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
                 cy = obstacles[b, k, 1]
                 ex = xi - cx
                 ey = yi - cy
+                near = (obstacles[b, k, 2] + margin) * (1.0 + _PREFILTER)
+                if ex * ex + ey * ey >= near * near:
+                    continue  # certainly beyond: the exact test below would say so
                 dist = math.sqrt(ex * ex + ey * ey)
                 if dist < obstacles[b, k, 2] + margin:
                     ux, uy = _unit(ex, ey)
@@ -169,6 +177,9 @@ def advance_batch(pos, head, indptr, indices, ftask, obstacles, keys, t,
                 reach = obstacles[b, k, 2] + body_r
                 ex = nx - cx
                 ey = ny - cy
+                far = reach * (1.0 + _PREFILTER)
+                if ex * ex + ey * ey >= far * far:
+                    continue
                 dist = math.sqrt(ex * ex + ey * ey)
                 if dist < reach:
                     if dist > 0.0:
