@@ -100,3 +100,26 @@ def test_config_is_kept_not_silently_overridden():
     assert simulate("goal", config=cfg, model="topological").model == "topological"
     with _pytest.raises(ConfigError, match="base configuration is for task 'goal'"):
         make_config("rally", base=cfg)
+
+
+@pytest.mark.slow
+def test_cold_cache_says_so_once_and_compile_time_is_not_wall_time(tmp_path):
+    """A cold numba cache: one line on stderr, and the trial's wall_time leaves compiling out."""
+    import json
+    import os
+    import subprocess
+    import sys
+    import time
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    cmd = [sys.executable, "-m", "swarmcomm", "simulate", "flock", "--N", "20", "--steps", "10",
+           "--json"]
+    t0 = time.perf_counter()
+    cold = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    elapsed = time.perf_counter() - t0
+    lines = [line for line in cold.stderr.splitlines() if "compiling" in line]
+    assert len(lines) == 1, cold.stderr
+    # Compiling takes seconds; the trial itself (20 agents, 10 iterations) a few milliseconds.
+    assert json.loads(cold.stdout)["wall_time"] < elapsed / 10
+    warm = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    assert "compiling" not in warm.stderr

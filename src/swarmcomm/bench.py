@@ -3,7 +3,12 @@
 Measured on one core (numba kernels are single-threaded), kernels compiled before timing, at
 constant density: the arena side grows with sqrt(N) from 1000 px at N = 200. A trial here is
 the ``flock`` task (no task force), so the figure is the cost of the neighbour sets, the
-swarming update and the per-iteration graph metrics (NCC, SCC, I) together.
+swarming update, contact and the per-iteration graph metrics (NCC, SCC, I) together.
+
+Both tables end with a projection of the full 115,200-trial paper campaign on this machine's
+cores: :func:`run_bench` from the per-model rates (every trial's N x steps agent-steps at the
+rate measured for its model at the nearest swarm size), :func:`campaign_throughput` from real
+trials of a stratified random sample of the paper's cells (the better estimate).
 """
 
 from __future__ import annotations
@@ -13,10 +18,13 @@ import os
 import time
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 from swarmcomm.configure import make_config
 from swarmcomm.simulate import simulate_batch
 
-__all__ = ["measure", "run_bench", "campaign_throughput", "TARGETS"]
+__all__ = ["measure", "run_bench", "campaign_throughput", "sample_cells", "project_from_rates",
+           "TARGETS"]
 
 #: The project's speed targets at N = 200, agent-steps per second on one core.
 TARGETS = {"metric": 5e6, "topological": 2e6, "visual": 0.5e6}
@@ -57,30 +65,80 @@ def run_bench(models: Sequence[str], sizes: Sequence[int], seconds: float = 1.0,
         target = TARGETS.get(model)
         note = f"   >= {target / 1e6:.1f}M" if target else ""
         out(f"{model:>12} " + " ".join(row) + note)
+    hours = project_from_rates(results)
+    if hours is not None:
+        cores = os.cpu_count() or 1
+        out(f"projected full paper campaign (115,200 trials) from these rates: "
+            f"{hours * 3600 / cores / 3600:.2f} h on this machine's {cores} cores "
+            f"({hours:.2f} core-hours; target: 1 h on 2 cores; `bench --campaign` measures "
+            f"real trials)")
     return results
 
 
-def _run_cell(args: tuple) -> tuple[str, float, int]:
+def project_from_rates(rates: dict[tuple[str, int], float]) -> float | None:
+    """Core-hours of the paper campaign from agent-steps/s per (model, N).
+
+    Each cell's trials cost N x steps agent-steps at the rate of its model at the measured size
+    nearest to its N (on a log scale); None unless metric, topological and visual were all
+    measured.
+    """
+    from swarmcomm.campaign.design import load_campaign
+
+    models = {m for m, _ in rates}
+    if not {"metric", "topological", "visual"} <= models:
+        return None
+    campaign = load_campaign("paper")
+    seconds = 0.0
+    for cell in campaign.cells:
+        cfg = cell.config
+        n = cfg.swarm.N
+        model = cfg.comm.model
+        sizes = [size for m, size in rates if m == model]
+        size = min(sizes, key=lambda x: abs(math.log(x / n)))
+        seconds += campaign.trials * n * cfg.steps / rates[(model, size)]
+    return seconds / 3600
+
+
+def sample_cells(cells: Sequence, every: int, seed: int = 0) -> list:
+    """A stratified random sample: about one cell in ``every`` of each (task, model level).
+
+    A plain stride would be biased: the model is the fastest-varying factor of the paper's
+    cells, so every 6th (or 24th) cell is the same model.
+    """
+    groups: dict[tuple[str, str], list] = {}
+    for cell in cells:
+        groups.setdefault((cell.task, cell.key.split("/")[1]), []).append(cell)
+    rng = np.random.default_rng(seed)
+    picked = []
+    for key in sorted(groups):
+        group = groups[key]
+        k = max(1, math.ceil(len(group) / every))
+        picked += [group[i] for i in sorted(rng.choice(len(group), k, replace=False))]
+    return picked
+
+
+def _run_cell(args: tuple) -> tuple[tuple[str, str], float, int]:
     cfg, seeds = args
     t0 = time.perf_counter()
     simulate_batch(cfg, seeds)
-    return cfg.task, time.perf_counter() - t0, len(seeds)
+    return (cfg.task, cfg.comm.model), time.perf_counter() - t0, len(seeds)
 
 
 def campaign_throughput(every: int = 24, workers: int = 2, trials: int = 1,
                         out: Callable[[str], None] = print) -> dict[str, float]:
-    """Trials per second on a systematic sample of the paper preset's cells.
+    """Trials per second on a stratified sample of the paper preset's cells.
 
-    Every ``every``-th cell of ``paper`` (``trials`` replicates each) runs on ``workers``
-    processes; the full 115,200-trial campaign is projected from the sampled mean trial cost
-    per task, weighted by each task's share of the campaign.
+    About one cell in ``every`` of each (task, model level) of ``paper`` (:func:`sample_cells`),
+    ``trials`` replicates each in one batch as a campaign runs them, on ``workers`` processes;
+    the full 115,200-trial campaign is projected from the sampled mean trial cost per (task,
+    model level), weighted by its share of the campaign.
     """
     from concurrent.futures import ProcessPoolExecutor
 
     from swarmcomm.campaign.design import load_campaign
 
     campaign = load_campaign("paper", trials=trials)
-    cells = campaign.cells[::every]
+    cells = sample_cells(campaign.cells, every)
     jobs = [(c.config, list(range(trials))) for c in cells]
     # Warm every worker's kernels (numba's on-disk cache) before the clock starts.
     warm = [(make_config(t, model=m, N=10, steps=2), [0])
@@ -91,20 +149,30 @@ def campaign_throughput(every: int = 24, workers: int = 2, trials: int = 1,
         results = list(pool.map(_run_cell, jobs))
         wall = time.perf_counter() - t0
     n_trials = sum(r[2] for r in results)
-    per_task: dict[str, list[float]] = {}
-    for task, dt, k in results:
-        per_task.setdefault(task, []).append(dt / k)
+    cost: dict[tuple[str, str], list[float]] = {}
+    for group, dt, k in results:
+        cost.setdefault(group, []).append(dt / k)
+    mean = {g: sum(v) / len(v) for g, v in cost.items()}
     full = load_campaign("paper")
-    counts = {}
+    counts: dict[tuple[str, str], int] = {}
     for cell in full.cells:
-        counts[cell.task] = counts.get(cell.task, 0) + full.trials
-    cpu = sum(counts[t] * (sum(v) / len(v)) for t, v in per_task.items())
+        g = (cell.task, cell.config.comm.model)
+        counts[g] = counts.get(g, 0) + full.trials
+    cpu = sum(counts[g] * mean[g] for g in counts)
     rate = n_trials / wall
-    out(f"campaign throughput: {n_trials} trials (every {every}th cell of paper, "
-        f"{trials} trial(s) each) in {wall:.1f} s on {workers} workers = {rate:.2f} trials/s")
-    for t, v in per_task.items():
-        out(f"  {t:>9}: {1e3 * sum(v) / len(v):8.1f} ms per trial (one core), "
-            f"{counts[t]:,} trials in the full campaign")
+    out(f"campaign throughput: {n_trials} trials (a stratified sample of {len(cells)} of the "
+        f"paper's {len(full.cells):,} cells, {trials} trial(s) each) in {wall:.1f} s on "
+        f"{workers} workers = {rate:.2f} trials/s")
+    for task in dict.fromkeys(t for t, _ in counts):
+        n_task = sum(c for (t, _), c in counts.items() if t == task)
+        per = sum(counts[g] * mean[g] for g in counts if g[0] == task) / n_task
+        out(f"  {task:>9}: {1e3 * per:8.1f} ms per trial (one core), "
+            f"{n_task:,} trials in the full campaign")
+    for model in dict.fromkeys(m for _, m in counts):
+        share = sum(counts[g] * mean[g] for g in counts if g[1] == model) / cpu
+        out(f"  {model:>11}: {100 * share:5.1f} % of the campaign's time")
+    cores = os.cpu_count() or 1
     out(f"projected full paper campaign (115,200 trials): {cpu / 3600:.2f} core-hours = "
-        f"{cpu / workers / 3600:.2f} h on {workers} cores (target: 1 h on 2 cores)")
+        f"{cpu / workers / 3600:.2f} h on {workers} cores, {cpu / cores / 3600:.2f} h on this "
+        f"machine's {cores} (target: 1 h on 2 cores)")
     return {"rate": rate, "projected_hours": cpu / workers / 3600}

@@ -255,7 +255,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if not args.no_models:
         run_bench(models=args.models, sizes=args.sizes, seconds=args.seconds, out=print)
     if args.campaign:
-        campaign_throughput(every=args.every, workers=args.workers, out=print)
+        campaign_throughput(every=args.every, workers=args.workers, trials=args.trials,
+                            out=print)
     return 0
 
 
@@ -268,8 +269,10 @@ def _add_bench(sub) -> None:
     p.add_argument("--seconds", type=float, default=1.0, help="time budget per measurement")
     p.add_argument("--campaign", action="store_true", help="also campaign throughput on a "
                    "sample of the paper preset, with the projected time of the full campaign")
-    p.add_argument("--every", type=int, default=24, help="with --campaign: sample every k-th "
-                   "cell [24]")
+    p.add_argument("--every", type=int, default=24, help="with --campaign: sample about one "
+                   "cell in k of each task and model level (seeded) [24]")
+    p.add_argument("--trials", type=int, default=1, help="with --campaign: replicates per "
+                   "sampled cell, run as one batch like a campaign's [1]")
     p.add_argument("--workers", type=int, default=2, help="with --campaign: processes [2]")
     p.add_argument("--no-models", action="store_true", help="skip the per-model table")
     p.set_defaults(func=cmd_bench)
@@ -413,9 +416,40 @@ def _subparsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser
     return out
 
 
+class _CompileNotice:
+    """Says once, on stderr, that the kernels are being compiled (a cold numba cache)."""
+
+    said = False
+    installed = False
+
+    def on_start(self, event) -> None:
+        dispatcher = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        if not _CompileNotice.said and module.startswith("swarmcomm"):
+            _CompileNotice.said = True
+            print("swarmcomm: compiling the simulation kernels for this machine (once: later "
+                  "runs load them from the cache) ...", file=sys.stderr, flush=True)
+
+    def on_end(self, event) -> None:
+        pass
+
+
+def _install_compile_notice() -> None:
+    from numba.core import event
+
+    class Notice(_CompileNotice, event.Listener):
+        pass
+
+    event.register("numba:compile", Notice())
+    _CompileNotice.installed = True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``swarmcomm`` command; returns the exit code."""
     from swarmcomm.registry import load_plugins, plugin_args
+
+    if not _CompileNotice.installed:
+        _install_compile_notice()
 
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

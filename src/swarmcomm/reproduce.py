@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
+if TYPE_CHECKING:  # pandas is imported when a report is made, not for `swarmcomm -h`
+    import pandas as pd
 
 __all__ = ["reproduce", "Reproduction"]
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba.core import event as numba_event
 from scipy.spatial.distance import pdist
 
 from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
@@ -156,7 +157,36 @@ def simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequenc
     Returns
     -------
     list of TrialResult, in the order of ``seeds``.
+
+    A trial's ``wall_time`` is its share of the batch's time less the time spent compiling or
+    loading kernels (the first call in a process).
     """
+    clock = _CompileClock()
+    with numba_event.install_listener("numba:compiler_lock", clock):
+        return _simulate_batch(cfg, seeds, record, clock)
+
+
+class _CompileClock(numba_event.Listener):
+    """Seconds spent holding numba's compiler lock (compiling or loading cached kernels)."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.since = 0.0
+        self.seconds = 0.0
+
+    def on_start(self, event) -> None:
+        if self.depth == 0:
+            self.since = time.perf_counter()
+        self.depth += 1
+
+    def on_end(self, event) -> None:
+        self.depth -= 1
+        if self.depth == 0:
+            self.seconds += time.perf_counter() - self.since
+
+
+def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequence],
+                    record: Sequence[int] | None, clock: _CompileClock) -> list[TrialResult]:
     start = time.perf_counter()
     task = get_task(cfg.task)
     model = get_model(cfg.comm.model)
@@ -255,7 +285,7 @@ def simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequenc
     common["D"] = dispersion
     common["OVL"] = overlap
     common.update(task.finish(ts, pos, head))
-    wall = (time.perf_counter() - start) / n_b
+    wall = max(time.perf_counter() - start - clock.seconds, 0.0) / n_b
     return [
         TrialResult(task=cfg.task, model=cfg.comm.model, seed=seeds[b], config=cfg,
                     metrics={k: float(v[b]) for k, v in common.items()},

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from swarmcomm.kernels.graph import clustering as _clustering
 from swarmcomm.kernels.graph import undirected, weak_components
@@ -13,6 +12,8 @@ __all__ = ["connected_components", "clustering_coefficient", "isolated_fraction"
 
 def to_csr(A) -> tuple[np.ndarray, np.ndarray, int]:
     """(indptr, indices, n) of a square adjacency given as a dense array or scipy sparse."""
+    import scipy.sparse as sp  # only for these helpers, not for every simulation
+
     m = sp.csr_array(A)
     if m.shape[0] != m.shape[1]:
         raise ValueError(f"adjacency must be square, got shape {m.shape}")
