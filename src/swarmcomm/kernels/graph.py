@@ -18,9 +18,10 @@ coefficient, isolated fraction, mean degree):
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
+
+from swarmcomm.kernels.bits import ctz as _ctz
+from swarmcomm.kernels.bits import popcount as _popcount
 
 
 @njit(cache=True)
@@ -94,20 +95,6 @@ def undirected(indptr, indices, n):
     return uptr, uidx[:w]
 
 
-@intrinsic
-def _popcount(typingctx, x):
-    """Population count of a uint64 (LLVM ctpop: one POPCNT instruction where the CPU has it)."""
-    if not isinstance(x, types.Integer):
-        return None
-    sig = types.int64(x)
-
-    def codegen(context, builder, signature, args):
-        count = builder.ctpop(args[0])
-        return builder.zext(count, ir.IntType(64)) if count.type.width < 64 else count
-
-    return sig, codegen
-
-
 @njit(cache=True)
 def clustering(uptr, uidx, n):
     """Mean local clustering coefficient of an undirected CSR graph (degree < 2 counts 0).
@@ -156,20 +143,6 @@ def clustering(uptr, uidx, n):
                     links += _popcount(bits[i, w] & bits[u, w])
             total += links / (k * (k - 1.0))
     return total / n
-
-
-@intrinsic
-def _ctz(typingctx, x):
-    """Count of trailing zero bits of a non-zero uint64 (LLVM cttz: one TZCNT/BSF)."""
-    if not isinstance(x, types.Integer):
-        return None
-    sig = types.int64(x)
-
-    def codegen(context, builder, signature, args):
-        count = builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
-        return builder.zext(count, ir.IntType(64)) if count.type.width < 64 else count
-
-    return sig, codegen
 
 
 #: Largest swarm for which :func:`graph_metrics_batch` uses bitset rows (8 words per row).

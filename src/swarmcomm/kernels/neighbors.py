@@ -23,6 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
+from swarmcomm.kernels.bits import ctz
 from swarmcomm.kernels.rng import LINK, uniform
 
 _EPS = 1e-9
@@ -239,9 +240,9 @@ def topological_trial(pos, n_src, n, n_top, indptr, indices):
 
 
 # ----------------------------------------------------------------------------- visual
-# Angular bins: _VIS_BINS (a power of two; 64 measured fastest from N = 100 to 1000 against
-# 128 to 1024: fewer entries for the wide near disks outweigh longer lists); distance shells:
-# _VIS_SHELLS over the diagonal of the disks' bounding box.
+# Angular bins: 64, one bit each of a uint64 mask (64 measured fastest from N = 100 to 1000
+# against 128 to 1024); distance shells: _VIS_SHELLS over the diagonal of the disks' bounding
+# box.
 _VIS_BINS = 64
 _VIS_SHELLS = 128
 
@@ -290,20 +291,14 @@ def _tangent_bins(dx, dy, r, scale):
 
 
 @njit(cache=True, error_model="numpy")
-def _visual_lists(order, n_occ, ang, wid, ent_k, ent_n, head, nb, ox, oy, orad, xi, yi):
-    """Enter the occluders ``order[:n_occ]`` (nearest first) in the list of every angular bin
-    their interval touches, farthest first, so that every list runs nearest first.
+def _intervals(order, n_occ, ang, wid, ox, oy, orad, xi, yi, nb, lo_a, hi_a):
+    """Bins [lo, hi] (not wrapped; the whole circle as [0, nb - 1]) of the occluders
+    ``order[:n_occ]``, per position p in that order.
 
     ``ang`` and ``wid`` are the pseudo-angle of the centre and the conservative half-width, in
     bins; a width >= 1e8 asks for the exact tangent interval (a disk close to the viewer).
-    Returns the number of entries, or -1 when ``ent_k`` is too small (nothing usable then).
     """
-    mask = nb - 1
-    for b in range(nb):
-        head[b] = -1
-    n_ent = 0
-    cap = ent_k.shape[0]
-    for p in range(n_occ - 1, -1, -1):
+    for p in range(n_occ):
         k = order[p]
         if wid[k] < 1e8:
             lo = int(math.floor(ang[k] - wid[k]))
@@ -313,10 +308,59 @@ def _visual_lists(order, n_occ, ang, wid, ent_k, ent_n, head, nb, ox, oy, orad, 
         if hi - lo >= nb:
             lo = 0
             hi = nb - 1
-        if n_ent + hi - lo + 1 > cap:
-            return -1
-        for b in range(lo, hi + 1):
-            bb = b & mask
+        lo_a[p] = lo
+        hi_a[p] = hi
+
+
+@njit(cache=True, inline="always")
+def _bin_mask(lo, hi):
+    """The bins {b mod 64 : lo <= b <= hi} as a 64-bit mask (hi - lo < 64)."""
+    span = hi - lo + 1
+    if span >= 64:
+        return ~np.uint64(0)
+    base = (np.uint64(1) << np.uint64(span)) - np.uint64(1)
+    r = np.uint64(lo & 63)
+    if r == 0:
+        return base
+    return (base << r) | (base >> (np.uint64(64) - r))
+
+
+@njit(cache=True, error_model="numpy")
+def _nearest_per_bin(order, n_occ, lo_a, hi_a, near):
+    """``near[b]``: the first occluder (nearest first) whose interval touches bin b, -1 if none.
+
+    Stops as soon as every bin has one."""
+    for b in range(64):
+        near[b] = -1
+    filled = np.uint64(0)
+    full = ~np.uint64(0)
+    for p in range(n_occ):
+        if filled == full:
+            break
+        new = _bin_mask(lo_a[p], hi_a[p]) & ~filled
+        filled |= new
+        while new:
+            near[ctz(new)] = order[p]
+            new &= new - np.uint64(1)
+
+
+@njit(cache=True, error_model="numpy")
+def _lazy_lists(order, n_occ, lo_a, hi_a, needed, ent_k, ent_n, head):
+    """The list of every bin in the mask ``needed``: the occluders whose interval touches it,
+    nearest first (entered farthest first). Returns the number of entries, or -1 when
+    ``ent_k`` is too small (nothing usable then)."""
+    for b in range(64):
+        head[b] = -1
+    n_ent = 0
+    cap = ent_k.shape[0]
+    for p in range(n_occ - 1, -1, -1):
+        hit = _bin_mask(lo_a[p], hi_a[p]) & needed
+        k = order[p]
+        while hit:
+            if n_ent >= cap:
+                return -1
+            bb = ctz(hit)
+            hit &= hit - np.uint64(1)
             ent_k[n_ent] = k
             ent_n[n_ent] = head[bb]
             head[bb] = n_ent
@@ -326,6 +370,7 @@ def _visual_lists(order, n_occ, ang, wid, ent_k, ent_n, head, nb, ox, oy, orad, 
 
 @njit(cache=True, error_model="numpy")
 def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr, indices):
+    # nb must be 64: the bins are the bits of a uint64 mask.
     """N_i = nodes within d_vis, outside the blind spot, with an unoccluded line of sight.
 
     Exact for the centre-to-centre segment: j is hidden from i when some other disk (another
@@ -335,7 +380,8 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr
     skips disks that provably cannot block (bounds widened for rounding), and the first disk
     found to block ends the search, so the result is the brute-force one, in index order.
 
-    Per viewer i, with ``nb`` angular bins of the pseudo-angle (:func:`_pseudo_angle`):
+    Per viewer i, with ``nb`` = 64 angular bins of the pseudo-angle (:func:`_pseudo_angle`),
+    one bit each of a mask:
 
     1. One vectorised pass over all disks: squared distance, distance, heading projection,
        pseudo-angle of the centre and a conservative half-width w of the disk's angular
@@ -350,18 +396,22 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr
        d_vis, or wholly in the blind spot: cos(angle) < cos(phi) - 1.6 r / d - 4e-9, so no
        direction of its cone passes the view test).
     2. Counting sort of the occluders by shell: nearest first.
-    3. Every occluder enters the list of every bin its (widened) interval touches, farthest
-       first, so that each bin lists its disks nearest first (:func:`_visual_lists`).
+    3. The interval of bins each occluder's (widened) cone touches (:func:`_intervals`), and
+       the nearest occluder touching each bin (:func:`_nearest_per_bin`, which stops once
+       every bin has one).
     4. Candidates, pass 1 (independent iterations, no branches): the nearest disk of the
        candidate's bin is tested; most hidden candidates end here.
-    5. Pass 2, for the rest: the disks containing the viewer, then the bin's list in order,
+    5. Pass 2, for the rest: only the bins of these candidates get lists, every occluder that
+       touches them, nearest first (:func:`_lazy_lists`: entering every occluder in every bin
+       cost half the kernel's time). Each candidate tests the disks containing the viewer,
+       then its bin's list in order,
        skipping disks whose near edge is beyond d_j and stopping at the first shell beyond
        d_j's; the first disk that blocks hides j, none means j is visible.
 
     A disk k that blocks i-j and does not contain p_i has the direction of p_j inside its
     open tangent cone and its near edge d_k - r_k < d_j, so it is in j's bin list and not
-    skipped. Cost per viewer: O(M) plus the list entries (near disks span many bins) plus the
-    members walked (about two per candidate on realistic swarms).
+    skipped. Cost per viewer: O(M) plus the list entries of the needed bins plus the members
+    walked (about two per candidate on realistic swarms).
     """
     m = n + n_occ
     # Disks: the nodes, then the rows of occ; row m is a sentinel of radius 0 (blocks nothing).
@@ -404,7 +454,10 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr
     unres = np.empty(m, np.int64)
     ent_k = np.empty(8 * m + 64, np.int64)
     ent_n = np.empty(8 * m + 64, np.int64)
-    lhead = np.empty(nb, np.int64)
+    lhead = np.empty(64, np.int64)
+    near = np.empty(64, np.int64)
+    lo_a = np.empty(m, np.int64)
+    hi_a = np.empty(m, np.int64)
     full_view = phi >= math.pi
     cphi = math.cos(phi)
     dv2 = d_vis * d_vis
@@ -474,25 +527,28 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, nb, indptr
         n_always = hist[nsh] - n_occ_rel
         for p in range(n_always):
             always[p] = order[n_occ_rel + p]
-        # 3. Bin lists, nearest first.
-        n_ent = _visual_lists(order, n_occ_rel, ang, wid, ent_k, ent_n, lhead, nb, ox, oy,
-                              orad, xi, yi)
-        while n_ent < 0:
-            grown = 2 * ent_k.shape[0]
-            ent_k = np.empty(grown, np.int64)
-            ent_n = np.empty(grown, np.int64)
-            n_ent = _visual_lists(order, n_occ_rel, ang, wid, ent_k, ent_n, lhead, nb, ox, oy,
-                                  orad, xi, yi)
+        # 3. Angular intervals, and the nearest occluder of each bin.
+        _intervals(order, n_occ_rel, ang, wid, ox, oy, orad, xi, yi, nb, lo_a, hi_a)
+        _nearest_per_bin(order, n_occ_rel, lo_a, hi_a, near)
         # 4. Candidates, pass 1: the nearest disk of the bin.
         n_un = 0
         for p in range(n_cand):
             j = cand[p]
-            e = lhead[min(int(ang[j]), mask)]
-            k = ent_k[e] if e >= 0 else m
-            k = m if k == j else k
+            k = near[min(int(ang[j]), mask)]
+            k = m if k < 0 or k == j else k
             hid = segment_blocked(xi, yi, ox[j], oy[j], ox[k], oy[k], orad[k])
             unres[n_un] = j
             n_un += 0 if hid else 1
+        # The bin lists, only for the bins of unresolved candidates.
+        needed = np.uint64(0)
+        for p in range(n_un):
+            needed |= np.uint64(1) << np.uint64(min(int(ang[unres[p]]), mask))
+        n_ent = _lazy_lists(order, n_occ_rel, lo_a, hi_a, needed, ent_k, ent_n, lhead)
+        while n_ent < 0:
+            grown = 2 * ent_k.shape[0]
+            ent_k = np.empty(grown, np.int64)
+            ent_n = np.empty(grown, np.int64)
+            n_ent = _lazy_lists(order, n_occ_rel, lo_a, hi_a, needed, ent_k, ent_n, lhead)
         # 5. Pass 2: the rest, exactly.
         for p in range(n_un):
             j = unres[p]
