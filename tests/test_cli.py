@@ -91,3 +91,18 @@ def test_did_you_mean_and_underscore_options(capsys):
 def test_unknown_plugin_exits_2(capsys):
     assert main(["simulate", "--plugin", "no_such_module_here"]) == 2
     assert "no_such_module_here" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, named", [
+    (["--width", "inf"], "width"),          # used to reach the kernels (negative dimensions)
+    (["--noise-sigma", "inf"], "noise_sigma"),  # used to give NaN positions, exit 0
+    (["--phi", "nan"], "phi"),
+    (["--seed", "-1"], "seed"),             # used to end in a traceback
+    (["--seed", str(2**63)], "seed"),       # beyond what the results database holds
+])
+def test_non_finite_fields_and_bad_seeds_are_one_line_and_exit_2(args, named):
+    r = run("simulate", "--steps", "3", *args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], r.stderr

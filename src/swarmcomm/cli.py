@@ -80,6 +80,12 @@ def config_overrides(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def _check_seed(seed: Any) -> None:
+    """A trial seed is an integer in [0, 2**63): what numpy and the results database hold."""
+    if isinstance(seed, int) and not 0 <= seed < 2**63:
+        raise ConfigError(f"--seed must be in [0, 2**63), got {seed}", field="seed")
+
+
 def _parse_value(text: str) -> Any:
     low = text.strip().lower()
     if low in ("none", "null"):
@@ -163,7 +169,7 @@ def _add_simulate(sub) -> None:
                    help="task: targets, goal, rally, disperse, avoid, follow, flock")
     p.add_argument("--model", default=None, help="communication model (metric, topological, "
                    "visual, delaunay, or a registered plugin)")
-    p.add_argument("--seed", type=int, default=0, help="the trial's seed")
+    p.add_argument("--seed", type=int, default=0, help="the trial's seed, in [0, 2**63)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.add_argument("--series", action="store_true", help="with --json: per-iteration series too")
     p.add_argument("--render", metavar="FILE", help="draw the trial: .png (one frame, see --at), "
@@ -464,6 +470,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if extra:
         parser.error(_unrecognized(parser, extra))
     try:
+        _check_seed(getattr(args, "seed", None))
         return int(args.func(args) or 0)
     except ConfigError as err:
         print(f"swarmcomm: error: {err}", file=sys.stderr)

@@ -35,7 +35,9 @@ MAX_PACKING = 0.5
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+    # inf and NaN are refused in every float field: no physical quantity is infinite here.
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
+                              allow_inf_nan=False)
 
 
 class ArenaConfig(_Frozen):
@@ -139,7 +141,8 @@ class TrialConfig(_Frozen):
     ``params`` is the task's own ``Params`` model (see :mod:`swarmcomm.tasks`).
     """
 
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True,
+                              allow_inf_nan=False)
 
     task: str = "flock"
     arena: ArenaConfig = ArenaConfig()

@@ -30,6 +30,7 @@ from scipy.spatial.distance import pdist
 from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
 from swarmcomm.config import TrialConfig
 from swarmcomm.configure import make_config
+from swarmcomm.errors import ConfigError
 from swarmcomm.kernels.contact import resolve_batch
 from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
 from swarmcomm.kernels.graph import graph_metrics_batch
@@ -112,7 +113,7 @@ def seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
     if isinstance(seed, np.random.SeedSequence):
         return seed
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
     return np.random.SeedSequence(int(seed))
 
 
