@@ -10,7 +10,14 @@ import math
 import numpy as np
 from numba import njit
 
-from swarmcomm.kernels.contact import SKIN, SLACK, pair_direction
+from swarmcomm.kernels.contact import (
+    SKIN,
+    SLACK,
+    _moved_beyond,
+    _pair_overlap,
+    _solid_overlap,
+    pair_direction,
+)
 from swarmcomm.kernels.neighbors import _grid
 
 
@@ -54,52 +61,6 @@ def _candidates(pos, d_min, skin, pi_, pj_):
                         pi_[count] = i
                     count += 1
     return count
-
-
-@njit(cache=True)
-def _pair_overlap(pos, pi_, pj_, count, d_min):
-    """Deepest overlap of the candidate pairs, px."""
-    deepest = 0.0
-    for q in range(count):
-        dx = pos[pj_[q], 0] - pos[pi_[q], 0]
-        dy = pos[pj_[q], 1] - pos[pi_[q], 1]
-        d2 = dx * dx + dy * dy
-        if d2 < d_min * d_min:
-            deepest = max(deepest, d_min - math.sqrt(d2))
-    return deepest
-
-
-@njit(cache=True)
-def _moved_beyond(pos, ref, limit):
-    """Whether some agent has moved farther than ``limit`` from ``ref``."""
-    lim2 = limit * limit
-    for i in range(pos.shape[0]):
-        dx = pos[i, 0] - ref[i, 0]
-        dy = pos[i, 1] - ref[i, 1]
-        if dx * dx + dy * dy > lim2:
-            return True
-    return False
-
-
-@njit(cache=True)
-def _solid_overlap(pos, solids, width, height, body_r):
-    """Deepest overlap of any agent with a wall or a solid disk (radius > 0), px."""
-    deepest = 0.0
-    for i in range(pos.shape[0]):
-        x = pos[i, 0]
-        y = pos[i, 1]
-        deepest = max(deepest, body_r - x, x - (width - body_r), body_r - y,
-                      y - (height - body_r))
-        for k in range(solids.shape[0]):
-            if solids[k, 2] <= 0.0:
-                continue
-            dx = x - solids[k, 0]
-            dy = y - solids[k, 1]
-            reach = solids[k, 2] + body_r
-            d2 = dx * dx + dy * dy
-            if d2 < reach * reach:
-                deepest = max(deepest, reach - math.sqrt(d2))
-    return deepest
 
 
 @njit(cache=True)

@@ -74,48 +74,6 @@ def pair_direction(i, j):
 
 
 @njit(cache=True)
-def _candidates(pos, d_min, skin, pi_, pj_):
-    """Candidate pairs (i < j, |p_i - p_j| < d_min + skin) in lexicographic order.
-
-    Fills ``pi_``, ``pj_`` and returns the number of pairs; when that exceeds their length,
-    the lists are truncated and the caller must grow them and call again.
-    """
-    n = pos.shape[0]
-    # The neighbour kernels' grid: cells of side >= d_min + skin (larger for a sparse swarm,
-    # never more than about 4 N cells), so the 3 x 3 block around a body holds every candidate.
-    _, _, _, nx, ny, cell, start, order = _grid(pos, n, d_min + skin)
-    lim2 = (d_min + skin) * (d_min + skin)
-    cap = pi_.shape[0]
-    count = 0
-    for i in range(n):
-        cx = cell[i] % nx
-        cy = cell[i] // nx
-        first = count
-        for gy in range(max(cy - 1, 0), min(cy + 1, ny - 1) + 1):
-            for gx in range(max(cx - 1, 0), min(cx + 1, nx - 1) + 1):
-                g = gy * nx + gx
-                for s in range(start[g], start[g + 1]):
-                    j = order[s]
-                    if j <= i:
-                        continue
-                    dx = pos[j, 0] - pos[i, 0]
-                    dy = pos[j, 1] - pos[i, 1]
-                    d2 = dx * dx + dy * dy
-                    if d2 >= lim2:
-                        continue
-                    if count < cap:
-                        # Insertion keeps row i sorted by j (the cells give j in no fixed order).
-                        q = count
-                        while q > first and pj_[q - 1] > j:
-                            pj_[q] = pj_[q - 1]
-                            q -= 1
-                        pj_[q] = j
-                        pi_[count] = i
-                    count += 1
-    return count
-
-
-@njit(cache=True)
 def _pair_overlap(pos, pi_, pj_, count, d_min):
     """Deepest overlap of the candidate pairs, px."""
     deepest = 0.0

@@ -150,6 +150,17 @@ BITSET_MAX_N = 512
 
 
 @njit(cache=True)
+def _isolated_and_degree(ip, n, out):
+    """out[2]: fraction of agents with an empty N_i; out[3]: links per agent."""
+    iso = 0
+    for i in range(n):
+        if ip[i + 1] == ip[i]:
+            iso += 1
+    out[2] = iso / n
+    out[3] = ip[n] / n
+
+
+@njit(cache=True)
 def graph_metrics_bits(ip, ix, n, bits, out):
     """Graph metrics of one directed CSR graph with bitset rows.
 
@@ -230,12 +241,7 @@ def graph_metrics_bits(ip, ix, n, bits, out):
         total += links[i] / (k * (k - 1.0))  # each neighbour pair was counted twice
     out[0] = comps
     out[1] = total / n if n > 0 else 0.0
-    iso = 0
-    for i in range(n):
-        if ip[i + 1] == ip[i]:
-            iso += 1
-    out[2] = iso / n
-    out[3] = ip[n] / n
+    _isolated_and_degree(ip, n, out)
 
 
 @njit(cache=True)
@@ -247,12 +253,7 @@ def graph_metrics_lists(ip, ix, n, out):
     uptr, uidx = undirected(ip, ix, n)
     out[0] = components(uptr, uidx, n)
     out[1] = clustering(uptr, uidx, n)
-    iso = 0
-    for i in range(n):
-        if ip[i + 1] == ip[i]:
-            iso += 1
-    out[2] = iso / n
-    out[3] = ip[n] / n
+    _isolated_and_degree(ip, n, out)
 
 
 @njit(cache=True)
