@@ -17,6 +17,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from numba.core import event as numba_event
+
 from swarmcomm.config import ConfigError
 
 __all__ = ["main", "build_parser"]
@@ -422,17 +424,17 @@ def _subparsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser
     return out
 
 
-class _CompileNotice:
+class _CompileNotice(numba_event.Listener):
     """Says once, on stderr, that the kernels are being compiled (a cold numba cache)."""
 
-    said = False
-    installed = False
+    def __init__(self) -> None:
+        self.said = False
 
     def on_start(self, event) -> None:
         dispatcher = (event.data or {}).get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
-        if not _CompileNotice.said and module.startswith("swarmcomm"):
-            _CompileNotice.said = True
+        if not self.said and module.startswith("swarmcomm"):
+            self.said = True
             print("swarmcomm: compiling the simulation kernels for this machine (once: later "
                   "runs load them from the cache) ...", file=sys.stderr, flush=True)
 
@@ -440,22 +442,14 @@ class _CompileNotice:
         pass
 
 
-def _install_compile_notice() -> None:
-    from numba.core import event
-
-    class Notice(_CompileNotice, event.Listener):
-        pass
-
-    event.register("numba:compile", Notice())
-    _CompileNotice.installed = True
+_COMPILE_NOTICE = _CompileNotice()
+numba_event.register("numba:compile", _COMPILE_NOTICE)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``swarmcomm`` command; returns the exit code."""
     from swarmcomm.registry import load_plugins, plugin_args
 
-    if not _CompileNotice.installed:
-        _install_compile_notice()
 
     argv = list(sys.argv[1:] if argv is None else argv)
     try:

@@ -1,11 +1,11 @@
 """Visual model: range d_vis, blind spot beyond half-angle phi, exact line-of-sight occlusion.
 
 Every other node's body disk, every obstacle and every bodied task entity (predator, leader)
-occludes; see :func:`swarmcomm.kernels.neighbors.visual_trial` for the exact rule.
+occludes; see :func:`swarmcomm.kernels.visual.visual_trial` for the exact rule.
 """
 
 from swarmcomm.comm.base import CommModel, CommParams, Graph, Scene, register
-from swarmcomm.kernels.neighbors import visual_batch
+from swarmcomm.kernels.visual import visual_batch
 
 
 @register
