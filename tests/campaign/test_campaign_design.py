@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from swarmcomm.campaign.design import (
     PAPER,
@@ -224,3 +225,43 @@ def test_definition_round_trip(tiny):
     assert again.fingerprint == campaign.fingerprint
     assert [c.key for c in again.cells] == [c.key for c in campaign.cells]
     assert (again.trials, again.batch_size, again.name) == (3, 2, "tiny")
+
+
+def test_yaml_alias_bomb_is_refused_at_once(tmp_path):
+    # 9 levels of 9 aliases: 387 million values once expanded, in about 300 bytes.
+    lines = ['a0: &a0 ["x","x","x","x","x","x","x","x","x"]']
+    for k in range(1, 9):
+        lines.append(f"a{k}: &a{k} [" + ",".join([f"*a{k - 1}"] * 9) + "]")
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError, match="expands to more than"):
+        load_campaign(path)
+
+
+def test_deep_nesting_is_refused(tmp_path):
+    path = tmp_path / "deep.yaml"
+    path.write_text("tasks: " + "[" * 100 + "]" * 100 + "\nmodels: [metric]\n")
+    with pytest.raises(ConfigError, match="nested more than"):
+        load_campaign(path)
+
+
+def test_designs_beyond_the_stated_size_are_refused_before_expansion(tmp_path):
+    levels = list(range(10, 20))
+    path = tmp_path / "huge.yaml"
+    path.write_text(yaml.safe_dump({
+        "tasks": ["flock"], "models": ["metric"],
+        "common": {"factors": {"N": levels, "r_r": levels, "w_r": levels, "w_o": levels,
+                               "w_a": levels, "speed": levels, "noise_sigma": [0.1, 0.2, 0.3]}},
+    }))
+    with pytest.raises(ConfigError, match="3,000,000 cells"):
+        load_campaign(path)
+    with pytest.raises(ConfigError, match="1,000,000,000 trials"):
+        load_campaign("paper", trials=10**9)
+
+
+@pytest.mark.parametrize("key", ["seed", "trials"])
+def test_integers_beyond_the_databases_range_are_refused(tmp_path, key):
+    path = tmp_path / "big.yaml"
+    path.write_text(f"{key}: {2**63}\ntasks: [flock]\nmodels: [metric]\n")
+    with pytest.raises(ConfigError, match="below 2\\*\\*63|larger than"):
+        load_campaign(path)

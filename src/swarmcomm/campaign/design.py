@@ -124,6 +124,11 @@ __all__ = [
     "format_level",
 ]
 
+#: Largest campaign accepted, in cells and in trials (the paper's is 4,608 cells and 115,200
+#: trials): a bigger design is refused before anything is expanded or allocated.
+MAX_CELLS = 1_000_000
+MAX_TRIALS = 100_000_000
+
 #: Trials per simulate_batch call unless the campaign says otherwise: large enough to amortise
 #: per-iteration overheads, small enough to balance work over the workers.
 DEFAULT_BATCH_SIZE = 32
@@ -201,8 +206,17 @@ class Campaign:
         self.batch_size = batch_size
         self.description = description
         self.source = source
+        self._check_size()
         if validate:
             _ = self.cells
+
+    def _check_size(self) -> None:
+        n_cells = sum(n for n, _ in self.counts().values())
+        if n_cells > MAX_CELLS or n_cells * self.trials > MAX_TRIALS:
+            raise ConfigError(f"{self.source}: {n_cells:,} cells x {self.trials:,} trials is "
+                              f"larger than swarmcomm runs (at most {MAX_CELLS:,} cells and "
+                              f"{MAX_TRIALS:,} trials; the paper's design has 4,608 and "
+                              f"115,200)", field="campaign")
 
     # --------------------------------------------------------------- construction
     @classmethod

@@ -61,6 +61,8 @@ def _integer(value: Any, source: str, where: str, minimum: int) -> int:
         raise _fail(source, where, f"expected an integer, got {_type_name(value)} {value!r}")
     if value < minimum:
         raise _fail(source, where, f"must be at least {minimum}, got {value}")
+    if value >= 2**63:  # beyond what numpy's seeds and the results database hold
+        raise _fail(source, where, f"must be below 2**63, got {value}")
     return value
 
 
@@ -204,19 +206,48 @@ def _yaml_problem(err: Exception) -> str:
     return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark else problem
 
 
-def _check_duplicate_keys(node: Any, source: str) -> None:
-    """Reject a YAML mapping that repeats a key (``yaml.safe_load`` keeps the last silently)."""
+#: Most nodes a campaign file may expand to, aliases expanded (a real campaign has hundreds), and
+#: its deepest nesting: bounds that stop an alias bomb before anything walks it.
+YAML_MAX_NODES = 100_000
+YAML_MAX_DEPTH = 64
+
+
+def _check_duplicate_keys(root: Any, source: str) -> None:
+    """Reject a YAML document that repeats a key in a mapping (``yaml.safe_load`` keeps the last
+    silently), nests deeper than :data:`YAML_MAX_DEPTH` or expands, aliases included, to more
+    than :data:`YAML_MAX_NODES` nodes.
+
+    Each node is visited once (an alias is the node it names), so a document of a few hundred
+    bytes whose aliases expand exponentially costs no more than its size.
+    """
     import yaml
 
-    if isinstance(node, yaml.MappingNode):
-        seen: set[str] = set()
-        for key, value in node.value:
-            if isinstance(key, yaml.ScalarNode):
-                if key.value in seen:
-                    raise ConfigError(f"{source}: duplicate key '{key.value}' (line "
-                                      f"{key.start_mark.line + 1})", field=key.value)
-                seen.add(key.value)
-            _check_duplicate_keys(value, source)
-    elif isinstance(node, yaml.SequenceNode):
-        for item in node.value:
-            _check_duplicate_keys(item, source)
+    expanded: dict[int, int] = {}  # node id -> its size with aliases expanded
+
+    def visit(node: Any, depth: int) -> int:
+        if id(node) in expanded:
+            return expanded[id(node)]
+        if depth > YAML_MAX_DEPTH:
+            raise ConfigError(f"{source}: nested more than {YAML_MAX_DEPTH} levels deep (line "
+                              f"{node.start_mark.line + 1})")
+        size = 1
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    if key.value in seen:
+                        raise ConfigError(f"{source}: duplicate key '{key.value}' (line "
+                                          f"{key.start_mark.line + 1})", field=key.value)
+                    seen.add(key.value)
+                size += visit(key, depth + 1) + visit(value, depth + 1)
+        elif isinstance(node, yaml.SequenceNode):
+            for item in node.value:
+                size += visit(item, depth + 1)
+        if size > YAML_MAX_NODES:
+            raise ConfigError(f"{source}: expands to more than {YAML_MAX_NODES:,} values "
+                              f"(aliases included): not a campaign file")
+        expanded[id(node)] = size
+        return size
+
+    if root is not None:
+        visit(root, 0)
