@@ -106,3 +106,27 @@ def test_non_finite_fields_and_bad_seeds_are_one_line_and_exit_2(args, named):
     assert "Traceback" not in r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and named in lines[0], r.stderr
+
+
+@pytest.mark.parametrize("content, options, named", [
+    (b"x,y,heading\n0,0,0\n10,0,0\n", ["--phi", "nan"], "phi"),
+    (b"x,y,heading\n0,0,0\n10,0,0\n", ["--model", "topological", "--n-top", "0"], "n_top"),
+    (b"x,y,heading\n0,0,0\n10,0,0\n", ["--model", "metric", "--d-met", "-1"], "d_met"),
+    (b"x,y,heading\n1e154,0,0\n10,0,0\n", [], "positions"),  # squares overflowed: a crash
+    (bytes(range(256)) * 2, [], "CSV"),                        # binary: a traceback
+])
+def test_network_validates_like_simulate(tmp_path, content, options, named):
+    f = tmp_path / "tracks.csv"
+    f.write_bytes(content)
+    r = run("network", str(f), *options)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], r.stderr
+
+
+def test_network_reads_a_csv_with_a_byte_order_mark(tmp_path):
+    f = tmp_path / "tracks.csv"
+    f.write_bytes(b"\xef\xbb\xbfx,y,heading\n0,0,0\n10,0,0\n")
+    r = run("network", str(f), "--model", "metric", "--d-met", "20")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == ["i,j", "0,1", "1,0"]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import sys
 from collections.abc import Sequence
@@ -190,14 +191,18 @@ def cmd_network(args: argparse.Namespace) -> int:
     import numpy as np
 
     from swarmcomm.comm import neighbor_graph
+    from swarmcomm.comm.graph import check_params
 
+    defaults = {"d_met": 40.0, "n_top": 7, "d_vis": math.inf, "phi": 2 * math.pi / 3}
+    given = {k: getattr(args, k) for k in defaults}
+    check_params(args.body_radius, **{k: defaults[k] if v is None else v
+                                      for k, v in given.items()}, strict=True)
     table = _read_csv(args.file, ("x", "y", "heading"))
     obstacles = None
     if args.obstacles:
         o = _read_csv(args.obstacles, ("x", "y", "radius"))
         obstacles = np.column_stack([o["x"], o["y"], o["radius"]])
-    params = {k: v for k, v in (("d_met", args.d_met), ("n_top", args.n_top),
-                                ("d_vis", args.d_vis), ("phi", args.phi)) if v is not None}
+    params = {k: v for k, v in given.items() if v is not None}
     A = neighbor_graph(args.model, np.column_stack([table["x"], table["y"]]), table["heading"],
                        obstacles=obstacles, body_radius=args.body_radius, **params).tocoo()
     order = np.lexsort((A.col, A.row))
@@ -223,14 +228,18 @@ def _read_csv(path: str, columns: Sequence[str]) -> dict[str, Any]:
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"no such file: {path}", field="file")
-    with p.open(newline="") as fh:
-        reader = csv.DictReader(fh)
-        header = [h.strip() for h in (reader.fieldnames or [])]
-        missing = [c for c in columns if c not in header]
-        if missing:
-            raise ConfigError(f"{path}: missing column(s) {', '.join(missing)} "
-                              f"(found: {', '.join(header) or 'none'})", field="file")
-        rows = [{k.strip(): v for k, v in r.items() if k is not None} for r in reader]
+    try:
+        # utf-8-sig: spreadsheet programs start their CSV files with a byte-order mark.
+        with p.open(newline="", encoding="utf-8-sig") as fh:
+            reader = csv.DictReader(fh)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            missing = [c for c in columns if c not in header]
+            if missing:
+                raise ConfigError(f"{path}: missing column(s) {', '.join(missing)} "
+                                  f"(found: {', '.join(header) or 'none'})", field="file")
+            rows = [{k.strip(): v for k, v in r.items() if k is not None} for r in reader]
+    except (UnicodeDecodeError, csv.Error) as err:
+        raise ConfigError(f"{path}: not a readable CSV text file ({err})", field="file") from None
     out = {}
     for c in columns:
         try:

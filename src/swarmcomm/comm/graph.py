@@ -10,6 +10,37 @@ import scipy.sparse as sp
 from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
 from swarmcomm.config import ConfigError
 
+#: Largest coordinate or radius accepted, px: far beyond any arena or tracking frame, and small
+#: enough that squared distances stay finite in the kernels.
+MAX_COORDINATE = 1e9
+
+
+def check_params(body_radius: float, d_met: float, n_top: int, d_vis: float, phi: float,
+                 strict: bool = False) -> None:
+    """Refuse NaN and out-of-range model parameters with a :class:`ConfigError`.
+
+    The library accepts the degenerate values its kernels define (points of radius 0, a range
+    of 0, n_top 0, phi beyond pi: full view); ``strict`` applies a configuration's ranges
+    (docs/model.md section 3), as the ``network`` command does.
+    """
+    lo = 0.0
+    checks = [
+        ("body_radius", body_radius, (body_radius > lo if strict else body_radius >= lo)
+         and body_radius <= MAX_COORDINATE, "a length in px, > 0" if strict else ">= 0"),
+        ("d_met", d_met, d_met > lo if strict else d_met >= lo,
+         "a range in px, > 0 (inf: unbounded)" if strict else ">= 0"),
+        ("d_vis", d_vis, d_vis > lo if strict else d_vis >= lo,
+         "a range in px, > 0 (inf: unbounded)" if strict else ">= 0"),
+        ("phi", phi, (0 <= phi <= math.pi) if strict else phi >= 0,
+         "a half-angle in [0, pi] rad" if strict else ">= 0"),
+    ]
+    for name, value, ok, what in checks:
+        if not ok:  # NaN fails every comparison
+            raise ConfigError(f"{name} must be {what}, got {value}", field=name)
+    least = 1 if strict else 0
+    if isinstance(n_top, bool) or int(n_top) != n_top or n_top < least:
+        raise ConfigError(f"n_top must be an integer >= {least}, got {n_top}", field="n_top")
+
 
 def neighbor_graph(
     model: str,
@@ -62,7 +93,14 @@ def neighbor_graph(
                           field="headings")
     if not (np.isfinite(pos).all() and np.isfinite(head).all()):
         raise ConfigError("positions and headings must be finite", field="positions")
+    if np.abs(pos).max(initial=0.0) > MAX_COORDINATE:
+        raise ConfigError(f"positions must lie within +-{MAX_COORDINATE:g} px", field="positions")
     occ = np.zeros((0, 3)) if obstacles is None else np.asarray(obstacles, np.float64).reshape(-1, 3)
+    if not np.isfinite(occ).all() or np.abs(occ).max(initial=0.0) > MAX_COORDINATE \
+            or (occ[:, 2] < 0).any():
+        raise ConfigError(f"obstacles must be finite rows (x, y, radius >= 0) within "
+                          f"+-{MAX_COORDINATE:g} px", field="obstacles")
+    check_params(body_radius, d_met, n_top, d_vis, phi)
     n = pos.shape[0]
     if n == 0:
         return sp.csr_array((0, 0), dtype=bool)
