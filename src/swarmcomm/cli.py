@@ -209,9 +209,10 @@ def cmd_network(args: argparse.Namespace) -> int:
     lines = ["i,j"] + [f"{i},{j}" for i, j in zip(A.row[order], A.col[order])]
     text = "\n".join(lines) + "\n"
     if args.out:
-        from pathlib import Path
+        from swarmcomm.files import atomic_file
 
-        Path(args.out).write_text(text)
+        with atomic_file(args.out) as tmp:
+            tmp.write_text(text)
         print(f"{len(order)} links among {len(table['x'])} individuals -> {args.out}",
               file=sys.stderr)
     else:

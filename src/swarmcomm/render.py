@@ -36,6 +36,7 @@ import numpy as np
 
 from swarmcomm import glyphs
 from swarmcomm.config import ConfigError, TrialConfig
+from swarmcomm.files import atomic_file
 from swarmcomm.tasks.base import get_task
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -460,29 +461,30 @@ def render(result: TrialResult, path: str | Path, *, at: int | None = None, fps:
         draw_frame(ax, f, cfg, links=links, view=view, ticks=suffix == ".png")
         drawn[:] = [a for a in ax.get_children() if id(a) not in before]
 
-    if suffix == ".png":
-        draw(shown[0])
-        fig.savefig(path, dpi=fig.dpi, facecolor="white")
-    elif suffix == ".gif":
-        from PIL import Image
+    with atomic_file(path) as tmp:  # a killed render leaves no fragment
+        if suffix == ".png":
+            draw(shown[0])
+            fig.savefig(tmp, dpi=fig.dpi, facecolor="white")
+        elif suffix == ".gif":
+            from PIL import Image
 
-        images = []
-        for f in shown:
-            draw(f)
-            images.append(_canvas_image(fig).quantize(
-                colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
-        images[0].save(path, save_all=True, append_images=images[1:],
-                       duration=max(int(round(1000 / fps)), 20), loop=0, disposal=1)
-    else:
-        import matplotlib
-        from matplotlib.animation import FFMpegWriter
+            images = []
+            for f in shown:
+                draw(f)
+                images.append(_canvas_image(fig).quantize(
+                    colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
+            images[0].save(tmp, save_all=True, append_images=images[1:],
+                           duration=max(int(round(1000 / fps)), 20), loop=0, disposal=1)
+        else:
+            import matplotlib
+            from matplotlib.animation import FFMpegWriter
 
-        with matplotlib.rc_context({"animation.ffmpeg_path": ffmpeg}):
-            writer = FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
-            with writer.saving(fig, str(path), dpi=fig.dpi):
-                for f in shown:
-                    draw(f)
-                    writer.grab_frame(facecolor="white")
+            with matplotlib.rc_context({"animation.ffmpeg_path": ffmpeg}):
+                writer = FFMpegWriter(fps=fps, codec="h264", extra_args=["-pix_fmt", "yuv420p"])
+                with writer.saving(fig, str(tmp), dpi=fig.dpi):
+                    for f in shown:
+                        draw(f)
+                        writer.grab_frame(facecolor="white")
     return path
 
 
@@ -565,5 +567,6 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
             draw_frame(axes[row][col], frame, res.config, links=links, view=view, ticks=False,
                        title=title)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, facecolor="white")
+    with atomic_file(out) as tmp:
+        fig.savefig(tmp, dpi=dpi, facecolor="white")
     return out

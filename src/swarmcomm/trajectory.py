@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from swarmcomm.errors import ConfigError
+from swarmcomm.files import atomic_file
 
 __all__ = ["save_trajectory", "trajectory_frames", "check_path"]
 
@@ -88,10 +89,6 @@ def save_trajectory(result: Any, path: str | os.PathLike) -> Path:
                       "x": pos[:, 0], "y": pos[:, 1], "heading": head,
                       "neighbors": pa.array(links, pa.list_(pa.int32()))})
     table = table.replace_schema_metadata({"swarmcomm": json.dumps(meta, default=_json)})
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
+    with atomic_file(out, field="save") as tmp:
         pq.write_table(table, tmp)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
     return out

@@ -67,6 +67,7 @@ from swarmcomm.analysis.write import (
     write_report,
 )
 from swarmcomm.config import ConfigError
+from swarmcomm.files import staged_folder
 from swarmcomm.tasks.base import metric_catalog
 
 __all__ = ["analyze", "analyze_frame", "load_reference", "render_markdown", "render_html",
@@ -561,19 +562,21 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
             raise ConfigError(f"unknown metric(s) {', '.join(map(repr, unknown))}: the results "
                               f"hold {', '.join(have)}", field="metrics")
     models = ordered_models(frame["model"].unique().tolist())
-    ctx = _Context(out_dir=Path(out_dir), n_top=int(n_top), alpha=float(alpha),
-                   metrics=[m for m in metric_list if m not in META_COLUMNS],
-                   excluded=sorted(set(metric_list) | set(metric_catalog())),
-                   reference=ref,
-                   models=models, colors=plots.model_colors(models))
-    ctx.out_dir.mkdir(parents=True, exist_ok=True)
-    tasks = ordered_tasks(frame["task"].unique().tolist())
-    body: list[Block] = []
-    for task in tasks:
-        body += _analyse_task(frame[frame["task"] == task], task, ctx)
-    head = _header(frame, ctx, reference) + _trials_block(ctx) + _recommendations(tasks, ctx)
-    tables = ctx.tables()
-    write_report(ctx.out_dir, head + body, tables)
+    # Built in a hidden folder, then moved in whole, report.md last: a killed run leaves the old
+    # report or visibly none, never old tables beside new figures.
+    with staged_folder(out_dir, last=("report.html", "report.md")) as staging:
+        ctx = _Context(out_dir=staging, n_top=int(n_top), alpha=float(alpha),
+                       metrics=[m for m in metric_list if m not in META_COLUMNS],
+                       excluded=sorted(set(metric_list) | set(metric_catalog())),
+                       reference=ref,
+                       models=models, colors=plots.model_colors(models))
+        tasks = ordered_tasks(frame["task"].unique().tolist())
+        body: list[Block] = []
+        for task in tasks:
+            body += _analyse_task(frame[frame["task"] == task], task, ctx)
+        head = _header(frame, ctx, reference) + _trials_block(ctx) + _recommendations(tasks, ctx)
+        tables = ctx.tables()
+        write_report(ctx.out_dir, head + body, tables)
     return tables
 
 

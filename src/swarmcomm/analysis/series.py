@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from swarmcomm.analysis.plots import model_colors
 from swarmcomm.analysis.stats import ordered_models, ordered_tasks
 from swarmcomm.errors import ConfigError
+from swarmcomm.files import atomic_file
 from swarmcomm.tasks.base import metric_catalog
 
 __all__ = ["summarise_series", "plot_series", "DEFAULT_SERIES"]
@@ -80,7 +81,6 @@ def plot_series(long: pd.DataFrame, path: str | os.PathLike, *,
     out = Path(path)
     if out.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise ConfigError(f"cannot draw to {out.name!r}: use .png, .pdf or .svg", field="out")
-    if not out.parent.is_dir():
-        raise ConfigError(f"directory of --out does not exist: {out.parent}", field="out")
-    fig.savefig(out, dpi=dpi)
+    with atomic_file(out) as tmp:
+        fig.savefig(tmp, dpi=dpi)
     return out

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from swarmcomm.cli_args import add_db, db_of
 from swarmcomm.config import ConfigError
+from swarmcomm.files import atomic_file, check_output_path
 
 __all__ = ["add_parsers", "cmd_plan", "cmd_run", "cmd_status", "cmd_export"]
 
@@ -165,18 +166,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     if fmt is None:
         raise ConfigError(f"cannot tell the format of {out}: give --format csv or parquet",
                           field="format")
-    if not out.parent.is_dir():
-        raise ConfigError(f"directory of --out does not exist: {out.parent}", field="out")
+    check_output_path(out)  # before reading a large database
     if args.series:
         from swarmcomm.campaign.store import load_series
 
         frame = load_series(db_of(args))
     else:
         frame = load_results(db_of(args))
-    if fmt == "csv":
-        frame.to_csv(out, index=False)
-    else:
-        frame.to_parquet(out, index=False)
+    with atomic_file(out) as tmp:  # a killed export leaves the old file, or none
+        if fmt == "csv":
+            frame.to_csv(tmp, index=False)
+        else:
+            frame.to_parquet(tmp, index=False)
     print(f"{_count(len(frame))} trials -> {out}")
     return 0
 
