@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sqlite3
@@ -20,7 +21,7 @@ from swarmcomm.campaign.runner import run_campaign
 from swarmcomm.campaign.store import campaign_status, load_results
 from swarmcomm.cli import main
 
-from .conftest import assert_same_db, count_rows
+from .conftest import SLOW, assert_same_db, count_rows, write_campaign
 
 
 @pytest.fixture
@@ -256,3 +257,45 @@ def test_eta_is_weighted_by_agent_steps():
     assert 29.0 < meter.eta() < 31.5
     meter.add(1, 0, 70)  # a heavy trial: most of the work is now done
     assert meter.eta() < 1.0 and meter.done == 2
+
+
+def _process_group(pgid: int) -> list[int]:
+    """Live (not zombie) processes of a process group, from /proc."""
+    alive = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            fields = open(f"/proc/{entry}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] not in ("Z", "X"):
+            alive.append(int(entry))
+    return alive
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_killing_only_the_driver_leaves_no_worker_behind(tmp_path):
+    long = SLOW.replace("trials: 4", "trials: 2000")
+    path = write_campaign(tmp_path, long, "long.yaml")
+    proc = subprocess.Popen([sys.executable, "-m", "swarmcomm", "campaign", "run", str(path),
+                             "--db", str(tmp_path / "r.sqlite"), "--workers", "2",
+                             "--no-progress"], start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while len(_process_group(proc.pid)) < 3 and time.monotonic() < deadline:
+            time.sleep(0.2)  # the driver, the forkserver and its workers
+        assert len(_process_group(proc.pid)) >= 3, "the workers never started"
+        time.sleep(1.0)
+        os.kill(proc.pid, signal.SIGKILL)  # the driver alone, as the OOM killer does
+        proc.wait()
+        deadline = time.monotonic() + 10
+        while _process_group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert _process_group(proc.pid) == []
+    finally:
+        for pid in _process_group(proc.pid):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)

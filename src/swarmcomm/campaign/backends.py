@@ -12,9 +12,11 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from swarmcomm.campaign.work import BatchJob, probe_worker, run_batch
@@ -62,9 +64,42 @@ class _Inline:
         return None
 
 
-def _worker_init() -> None:
-    """Pool workers leave Ctrl-C to the driver, which stops them."""
+def _worker_init(driver: int) -> None:
+    """Pool workers leave Ctrl-C to the driver, which stops them, and exit on their own when
+    the driver has died (killed by the OOM killer, say), however it died."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_driver, args=(driver,), daemon=True,
+                     name="swarmcomm-driver-watch").start()
+
+
+#: Seconds between a worker's checks that its driver is alive.
+DRIVER_WATCH_INTERVAL = 0.5
+
+
+def driver_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, killed but not yet reaped, does not)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    except OSError:  # no /proc (macOS): signal 0 only tells whether the pid exists
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+    return stat.rsplit(")", 1)[-1].split()[0] not in ("Z", "X")
+
+
+def _watch_driver(pid: int) -> None:
+    # A worker is a child of the forkserver, not of the driver, so the parent's death signal
+    # (PR_SET_PDEATHSIG) would not reach it: watch the driver itself. Once the workers are
+    # gone, the forkserver and the resource tracker see their pipes close and exit too.
+    while driver_alive(pid):
+        time.sleep(DRIVER_WATCH_INTERVAL)
+    os._exit(3)
 
 
 def _mp_context() -> multiprocessing.context.BaseContext:
@@ -96,7 +131,7 @@ class _LocalPool:
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
-                                      initializer=_worker_init)
+                                      initializer=_worker_init, initargs=(os.getpid(),))
 
     def capacity(self) -> int:
         return 2 * self.workers
