@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sqlite3
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -176,3 +177,58 @@ def test_invalid_arguments_exit_2(tiny, tmp_path, capsys):
     assert main(["campaign", "run", str(tiny), "--db", str(tmp_path / "no" / "r.sqlite")]) == 2
     assert "directory of --db does not exist" in capsys.readouterr().err
     assert not db.exists()
+
+
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+
+
+def test_a_database_path_with_uri_characters_reads_and_resumes(tmp_path):
+    import shutil
+
+    folder = tmp_path / "exp#2?x%1"
+    folder.mkdir()
+    db = folder / "r.sqlite"
+    shutil.copy(GOLDEN, db)
+    assert len(load_results(db)) == 168
+    assert read_campaign(db).name == "golden"
+
+
+def test_a_damaged_database_is_refused_by_every_command(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    db = tmp_path / "r.sqlite"
+    shutil.copy(GOLDEN, db)
+    data = bytearray(db.read_bytes())
+    for offset in range(8192, len(data) - 4096, 4096):  # damage a byte of every other page
+        data[offset + 100] ^= 0xFF
+    db.write_bytes(bytes(data))
+    golden_yaml = GOLDEN.with_suffix(".yaml")
+    for args in (["campaign", "status", str(db)], ["export", str(db), "--out",
+                                                   str(tmp_path / "x.csv")],
+                 ["analyze", str(db), "--out", str(tmp_path / "rep")],
+                 ["campaign", "run", str(golden_yaml), "--db", str(db), "--workers", "0"]):
+        r = subprocess.run([sys.executable, "-m", "swarmcomm", *args], capture_output=True,
+                           text=True, timeout=120)
+        assert r.returncode == 2, (args, r.stdout, r.stderr)
+        assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+        assert "damaged" in r.stderr or "not a swarmcomm campaign database" in r.stderr
+    assert not (tmp_path / "x.csv").exists() and not (tmp_path / "rep").exists()
+
+
+def test_a_second_driver_through_a_symlink_or_hard_link_is_refused(tmp_path):
+    import os
+
+    from swarmcomm.campaign.runner import _Lock
+
+    db = tmp_path / "r.sqlite"
+    (tmp_path / "via_symlink.sqlite").symlink_to(db)
+    with _Lock(db):
+        os.link(db, tmp_path / "via_hardlink.sqlite")
+        for other in ("via_symlink.sqlite", "via_hardlink.sqlite"):
+            with pytest.raises(ConfigError, match="another campaign driver"):
+                with _Lock(tmp_path / other):
+                    pass
+    with _Lock(tmp_path / "via_hardlink.sqlite"):  # free again once the first has finished
+        pass

@@ -173,35 +173,54 @@ class RunReport:
 
 
 class _Lock:
-    """An exclusive lock beside the database, so that only one driver writes it."""
+    """An exclusive lock, so that only one driver writes a database.
+
+    Taken on a lock file beside the database's real path (a symlink leads to the same one)
+    and on the database file itself (a hard link is the same
+    inode, so the same lock). SQLite's own locks are POSIX record locks, which BSD ``flock``
+    locks do not touch.
+    """
 
     def __init__(self, db_path: Path) -> None:
-        self.path = db_path.with_name(db_path.name + ".lock")
-        self._fh: Any = None
+        real = db_path.resolve()
+        self.path = real.with_name(real.name + ".lock")
+        self.db = real
+        self._held: list[Any] = []
 
-    def __enter__(self) -> _Lock:
+    def _take(self, path: Path, mode: str) -> None:
+        import fcntl
+
         try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX: no guard
-            return self
-        try:
-            self._fh = open(self.path, "a")  # noqa: SIM115 - held until __exit__
+            fh = open(path, mode)  # noqa: SIM115 - held until __exit__
         except OSError as err:
             raise ConfigError(f"cannot write beside the database: {err}", field="db") from None
         try:
-            fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            self._fh.close()
-            self._fh = None
-            raise ConfigError(f"another campaign driver is writing {self.path.stem} "
-                              f"(lock {self.path} is held)", field="db") from None
+            fh.close()
+            self.__exit__()
+            raise ConfigError(f"another campaign driver is writing {self.db.name} "
+                              f"(lock {path} is held)", field="db") from None
+        self._held.append(fh)
+
+    def __enter__(self) -> _Lock:
+        try:
+            import fcntl  # noqa: F401
+        except ImportError:  # pragma: no cover - not POSIX: no guard
+            return self
+        self._take(self.path, "a")
+        # The database file itself too (an empty file is an empty SQLite database, which the
+        # store then creates): a second driver through a hard link finds it locked.
+        self._take(self.db, "ab")
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        if self._fh is not None:
+        if self._held:
             with contextlib.suppress(OSError):
                 self.path.unlink()
-            self._fh.close()
+        for fh in self._held:
+            fh.close()
+        self._held = []
 
 
 def _drive(backend: Any, batches: list[Batch], store: ResultStore, report: RunReport,

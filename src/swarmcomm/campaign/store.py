@@ -179,13 +179,42 @@ def _metric_names() -> list[str]:
 
 
 # ----------------------------------------------------------------------------- reading
+def _connect_readonly(p: Path) -> sqlite3.Connection:
+    """A read-only connection, by a URI quoted by ``Path.as_uri`` (``#``, ``?`` and ``%`` in
+    a path are then file-name characters). On a read-only filesystem or directory, where
+    SQLite cannot create the write-ahead log's shared-memory file, it falls back to
+    ``immutable=1`` (nothing writes the file there)."""
+    uri = p.resolve().as_uri()
+    conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=30)
+    try:
+        conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.OperationalError:
+        conn.close()
+        if os.access(p.parent, os.W_OK) and os.access(p, os.W_OK):
+            raise
+        return sqlite3.connect(f"{uri}?immutable=1", uri=True, timeout=30)
+
+
+def check_integrity(conn: sqlite3.Connection, p: Path) -> None:
+    """Refuse a damaged database (``PRAGMA quick_check``) with :class:`ConfigError`."""
+    try:
+        verdict = conn.execute("PRAGMA quick_check(1)").fetchone()[0]
+    except sqlite3.DatabaseError as err:
+        verdict = str(err)
+    if verdict != "ok":
+        verdict = " ".join(verdict.replace("*** in database main ***", "").split())
+        raise ConfigError(f"{p} is damaged ({verdict}): restore it from a copy, or start a "
+                          "new --db", field="db")
+
+
 def _open_readonly(path: PathLike) -> sqlite3.Connection:
     """Open an existing campaign database read-only; :class:`ConfigError` otherwise."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"results database not found: {p}", field="db")
     try:
-        conn = sqlite3.connect(f"file:{p.resolve()}?mode=ro", uri=True, timeout=30)
+        conn = _connect_readonly(p)
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
     except sqlite3.DatabaseError as err:
         raise ConfigError(f"{p} is not a swarmcomm campaign database ({err})", field="db") from None
@@ -193,6 +222,11 @@ def _open_readonly(path: PathLike) -> sqlite3.Connection:
         conn.close()
         raise ConfigError(f"{p} is not a swarmcomm campaign database (no campaign table)",
                           field="db")
+    try:
+        check_integrity(conn, p)
+    except ConfigError:
+        conn.close()
+        raise
     return conn
 
 
@@ -394,7 +428,7 @@ def check_same_campaign(db_path: PathLike, campaign: Campaign) -> StoredCampaign
     if not p.is_file():
         raise ConfigError(f"{p} is not a file", field="db")
     try:
-        with contextlib.closing(sqlite3.connect(f"file:{p.resolve()}?mode=ro", uri=True)) as c:
+        with contextlib.closing(_connect_readonly(p)) as c:
             empty = c.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0] == 0
     except sqlite3.DatabaseError as err:
         raise ConfigError(f"{p} is not a swarmcomm campaign database ({err})", field="db") from None
@@ -428,6 +462,10 @@ class ResultStore:
         self.path = Path(path)
         self.campaign = campaign
         stored = check_same_campaign(self.path, campaign)
+        if self.path.exists() and not (os.access(self.path, os.W_OK)
+                                       and os.access(self.path.parent, os.W_OK)):
+            raise ConfigError(f"{self.path} is read-only (or its folder is): a campaign run "
+                              "writes to it; status, export and analyze can read it", field="db")
         self.resumed_from = stored.version if stored is not None else None
         self.conn = sqlite3.connect(self.path, timeout=60, isolation_level=None)
         self.conn.execute("PRAGMA journal_mode=WAL")
