@@ -99,9 +99,12 @@ def test_unknown_plugin_exits_2(capsys):
     (["--phi", "nan"], "phi"),
     (["--seed", "-1"], "seed"),             # used to end in a traceback
     (["--seed", str(2**63)], "seed"),       # beyond what the results database holds
+    (["--speed", "1e300"], "speed"),         # physical upper bounds
+    (["--width", "1e200"], "width"),
+    (["goal", "--goal-radius", "inf"], "goal_radius"),  # a task's own parameter
 ])
 def test_non_finite_fields_and_bad_seeds_are_one_line_and_exit_2(args, named):
-    r = run("simulate", "--steps", "3", *args)
+    r = run("simulate", *args, "--steps", "3")
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     lines = r.stderr.strip().splitlines()

@@ -34,6 +34,11 @@ __all__ = [
 MAX_PACKING = 0.5
 
 
+#: Largest magnitude of any task parameter (a length in px, a count, a weight): far beyond any
+#: arena, small enough that squared distances stay finite.
+MAX_MAGNITUDE = 1e9
+
+
 class _Frozen(BaseModel):
     # inf and NaN are refused in every float field: no physical quantity is infinite here.
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True,
@@ -43,23 +48,23 @@ class _Frozen(BaseModel):
 class ArenaConfig(_Frozen):
     """The rectangular arena (origin at a corner, walls on all four sides)."""
 
-    width: float = Field(1000.0, gt=0, description="arena width, px (docs/model.md section 1: 1000 x 1000 px)")
-    height: float = Field(1000.0, gt=0, description="arena height, px (docs/model.md section 1)")
-    obstacle_radius: float = Field(30.0, gt=0, description="radius of circular obstacles, px (docs/model.md section 1)")
+    width: float = Field(1000.0, gt=0, le=1e6, description="arena width, px (docs/model.md section 1: 1000 x 1000 px)")
+    height: float = Field(1000.0, gt=0, le=1e6, description="arena height, px (docs/model.md section 1)")
+    obstacle_radius: float = Field(30.0, gt=0, le=1e6, description="radius of circular obstacles, px (docs/model.md section 1)")
     wall_margin: float | None = Field(
         None, gt=0, description="distance from a wall or obstacle surface at which the environment "
         "force acts, px; None means r_r (docs/model.md section 4.3)")
-    w_obstacle: float = Field(1.0, ge=0, description="weight of the push away from an obstacle "
+    w_obstacle: float = Field(1.0, ge=0, le=1e6, description="weight of the push away from an obstacle "
                               "centre, in units of the swarming force (docs/model.md section 4.3: simple on purpose)")
 
 
 class SwarmConfig(_Frozen):
     """The agents: size, speed and heading noise."""
 
-    N: int = Field(100, ge=1, description="number of agents (docs/model.md section 7: middle level of {50, 100, 200})")
+    N: int = Field(100, ge=1, le=100_000, description="number of agents (docs/model.md section 7: middle level of {50, 100, 200})")
     body_radius: float = Field(3.0, gt=0, description="agent body radius, px (docs/model.md section 2)")
-    speed: float = Field(2.0, gt=0, description="constant speed, px per iteration (docs/model.md section 2)")
-    noise_sigma: float = Field(0.05, ge=0, description="SD of the Gaussian angular noise, rad (docs/model.md section 4.4)")
+    speed: float = Field(2.0, gt=0, le=1e6, description="constant speed, px per iteration (docs/model.md section 2)")
+    noise_sigma: float = Field(0.05, ge=0, le=1e3, description="SD of the Gaussian angular noise, rad (docs/model.md section 4.4)")
     max_turn: float = Field(0.15, gt=0, le=math.pi, description="maximum turn per iteration, rad (docs/model.md section 4.4)")
     rigid_bodies: bool = Field(True, description="bodies are rigid: after every move, "
                                "overlapping bodies are separated (docs/model.md section 2); "
@@ -74,12 +79,12 @@ class SwarmConfig(_Frozen):
 class ZoneConfig(_Frozen):
     """Repulsion-orientation-attraction zones and their weights (docs/model.md section 4.1)."""
 
-    r_r: float = Field(10.0, gt=0, description="repulsion radius, px (docs/model.md section 7: level of {10, 20})")
-    r_o: float = Field(20.0, gt=0, description="orientation radius, px (docs/model.md section 7: 2.0 x r_r)")
-    r_a: float = Field(40.0, gt=0, description="attraction radius, px (docs/model.md section 7: 2.0 x r_o)")
-    w_r: float = Field(1.0, ge=0, description="repulsion weight (docs/model.md section 4.1: 1)")
-    w_o: float = Field(1.0, ge=0, description="orientation weight (docs/model.md section 4.1: 1)")
-    w_a: float = Field(1.0, ge=0, description="attraction weight (docs/model.md section 4.1: 1)")
+    r_r: float = Field(10.0, gt=0, le=1e6, description="repulsion radius, px (docs/model.md section 7: level of {10, 20})")
+    r_o: float = Field(20.0, gt=0, le=1e6, description="orientation radius, px (docs/model.md section 7: 2.0 x r_r)")
+    r_a: float = Field(40.0, gt=0, le=1e6, description="attraction radius, px (docs/model.md section 7: 2.0 x r_o)")
+    w_r: float = Field(1.0, ge=0, le=1e6, description="repulsion weight (docs/model.md section 4.1: 1)")
+    w_o: float = Field(1.0, ge=0, le=1e6, description="orientation weight (docs/model.md section 4.1: 1)")
+    w_a: float = Field(1.0, ge=0, le=1e6, description="attraction weight (docs/model.md section 4.1: 1)")
     swarming: Literal["additive", "priority"] = Field(
         "additive", description="additive form of the study, or Couzin-2002 priority form "
         "(repulsion alone when any neighbour is in the repulsion zone)")
@@ -89,9 +94,9 @@ class CommConfig(_Frozen):
     """The communication model and its parameters (docs/model.md section 3)."""
 
     model: str = Field("metric", description="communication model name (see swarmcomm.comm.names())")
-    d_met: float | None = Field(None, gt=0, description="metric range, px; None means r_a (docs/model.md section 3.1)")
-    n_top: int = Field(7, ge=1, description="topological neighbour count (docs/model.md section 3.2: reported at 7)")
-    d_vis: float | None = Field(None, gt=0, description="visual range, px; None means half the "
+    d_met: float | None = Field(None, gt=0, le=1e9, description="metric range, px; None means r_a (docs/model.md section 3.1)")
+    n_top: int = Field(7, ge=1, le=100_000, description="topological neighbour count (docs/model.md section 3.2: reported at 7)")
+    d_vis: float | None = Field(None, gt=0, le=1e9, description="visual range, px; None means half the "
                                 "arena diagonal (docs/model.md section 3.3)")
     phi: float = Field(2 * math.pi / 3, ge=0, le=math.pi, description="half-angle of the field of "
                        "view, rad: j is seen when the angle between h_i and p_j - p_i is at most "
@@ -103,9 +108,9 @@ class CommConfig(_Frozen):
 class RunConfig(_Frozen):
     """Trial length and recording."""
 
-    steps: int | None = Field(None, ge=1, description="iterations; None means the task's default "
+    steps: int | None = Field(None, ge=1, le=10_000_000, description="iterations; None means the task's default "
                               "(the study's trial length)")
-    metric_stride: int = Field(1, ge=1, description="graph metrics every this many iterations "
+    metric_stride: int = Field(1, ge=1, le=10_000_000, description="graph metrics every this many iterations "
                                "(docs/model.md section 6: default 1)")
 
 
@@ -157,6 +162,13 @@ class TrialConfig(_Frozen):
     @model_validator(mode="after")
     def _check(self) -> TrialConfig:
         z, s, a = self.zones, self.swarm, self.arena
+        for name, value in self.params.model_dump().items():
+            # A task's own parameters obey the same rule as ours, whoever wrote the task.
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value}")
+            if isinstance(value, int | float) and not isinstance(value, bool) \
+                    and abs(value) > MAX_MAGNITUDE:
+                raise ValueError(f"{name} must be at most {MAX_MAGNITUDE:g} in size, got {value}")
         n_obs = getattr(self.params, "N_o", 0)
         if not z.r_r < z.r_o:
             raise ValueError(f"r_o must be greater than r_r (r_r={z.r_r}, r_o={z.r_o})")
