@@ -114,3 +114,86 @@ def test_workers_that_lack_a_model_are_refused(cluster, tmp_path):
         assert not list(tmp_path.glob("d.sqlite*"))
     finally:
         MODELS.remove(DriverOnly.name)
+
+
+@pytest.fixture(scope="module")
+def altered(tmp_path_factory):
+    """A copy of the package with one metric changed (D, the dispersion, scaled by 1.01): what
+    an out-of-date checkout on a worker would compute. Its numba caches are copied with it."""
+    import shutil
+    from pathlib import Path
+
+    import swarmcomm
+
+    root = tmp_path_factory.mktemp("altered")
+    shutil.copytree(Path(swarmcomm.__file__).parent, root / "swarmcomm")
+    sim = root / "swarmcomm" / "simulate.py"
+    text = sim.read_text()
+    assert "100.0 * (d_last - d_first)" in text
+    sim.write_text(text.replace("100.0 * (d_last - d_first)", "101.0 * (d_last - d_first)"))
+    return root
+
+
+def _worker(address: str, path, name: str):
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(path)}
+    return subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                             "--nthreads", "1", "--no-nanny", "--name", name],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _wait_workers(address: str, n: int) -> None:
+    with distributed.Client(address, set_as_default=False) as client:
+        client.wait_for_workers(n, timeout=120)
+
+
+@pytest.mark.slow
+def test_a_worker_with_other_code_is_refused_at_connect(altered, tiny, tmp_path, capsys):
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, silence_logs=40) as c:
+        bad = _worker(c.scheduler_address, altered, "altered")
+        try:
+            _wait_workers(c.scheduler_address, 2)
+            db = tmp_path / "r.sqlite"
+            assert main(["campaign", "run", str(tiny), "--db", str(db), "--no-progress",
+                         "--scheduler", c.scheduler_address]) == 2
+            err = capsys.readouterr().err
+            assert "runs other code than this driver" in err and "code fingerprint" in err
+            assert not db.exists()
+        finally:
+            bad.kill()
+            bad.wait()
+
+
+@pytest.mark.slow
+def test_a_late_joiner_with_other_code_is_refused_and_its_batches_rerun(altered, slow,
+                                                                       tmp_path):
+    reference = tmp_path / "reference.sqlite"
+    run_campaign(load_campaign(slow), reference, workers=0)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, silence_logs=40) as c:
+        db = tmp_path / "dask.sqlite"
+        result = {}
+
+        def drive():
+            result["report"] = run_campaign(load_campaign(slow), db, batch_size=1,
+                                            scheduler=c.scheduler_address)
+
+        thread = threading.Thread(target=drive)
+        thread.start()
+        deadline = time.monotonic() + 120
+        while count_rows(db) < 1 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        bad = _worker(c.scheduler_address, altered, "late-altered")
+        try:
+            thread.join(300)
+        finally:
+            bad.kill()
+            bad.wait()
+        assert not thread.is_alive()
+    report = result["report"]
+    assert report.refused, "the altered worker was never given a batch"
+    assert report.done == count_rows(reference)
+    assert_same_db(db, reference)  # not one row of the altered worker's making

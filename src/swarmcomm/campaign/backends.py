@@ -60,6 +60,9 @@ class _Inline:
     def cancel(self) -> None:
         self._queue.clear()
 
+    def refuse(self, worker: str, why: str) -> None:
+        raise ConfigError(why, field="scheduler")
+
     def close(self, terminate: bool) -> None:
         return None
 
@@ -174,6 +177,12 @@ class _LocalPool:
                 out.append((fut, err))
         return out
 
+    def refuse(self, worker: str, why: str) -> None:
+        # Every local worker runs this installation: none is left that would do better (the
+        # package changed on disk while the campaign ran, for example).
+        raise ConfigError(f"{why}; every local worker runs the same installation, so the "
+                          "run stops", field="scheduler")
+
     def _restart(self) -> None:
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._generation += 1
@@ -226,6 +235,7 @@ class _Dask:
         self._threads = self._count_threads()
         self._counted = time.monotonic()
         self._live: set[Any] = set()
+        self._refused: set[str] = set()  # workers whose code differs from the driver's
         self._completed = as_completed(loop=self.client.loop)
 
     @property
@@ -264,8 +274,25 @@ class _Dask:
             self._threads, self._counted = self._count_threads(), time.monotonic()
         return max(4, 2 * self._threads)
 
+    def refuse(self, worker: str, why: str) -> None:
+        self._refused.add(worker)
+        if not self._allowed():
+            raise ConfigError(f"{why}; no worker with the driver's code is left",
+                              field="scheduler")
+
+    def _allowed(self) -> list[str]:
+        return [w for w in self.client.scheduler_info()["workers"] if w not in self._refused]
+
     def submit(self, job: BatchJob) -> Any:
-        fut = self.client.submit(run_batch, job, pure=False, retries=self.retries)
+        if self._refused:  # keep batches off workers that run other code
+            allowed = self._allowed()
+            if not allowed:
+                raise ConfigError("no Dask worker with the driver's code is left",
+                                  field="scheduler")
+            fut = self.client.submit(run_batch, job, pure=False, retries=self.retries,
+                                     workers=allowed, allow_other_workers=False)
+        else:
+            fut = self.client.submit(run_batch, job, pure=False, retries=self.retries)
         self._live.add(fut)
         self._completed.add(fut)
         return fut

@@ -108,6 +108,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                   f"{_count(report.failed)} failed in {report.elapsed:.1f} s "
                   f"({report.rate:.2f} trials/s on {where}); {_count(report.skipped)} were "
                   f"already done, {_count(report.remaining)} remain -> {args.db}")
+    for worker in report.refused:
+        console.print(f"refused the results of worker {worker}: it runs other code than this "
+                      "driver; its batches ran on other workers")
     if report.interrupted:
         console.print("interrupted: everything finished so far is saved; run the same command "
                       "to resume")
@@ -132,7 +135,12 @@ def cmd_status(args: argparse.Namespace) -> int:
     """Show done, failed and remaining trials per task of a results database."""
     from rich.table import Table
 
-    from swarmcomm.campaign.store import campaign_status, failed_trials, read_campaign
+    from swarmcomm.campaign.store import (
+        campaign_status,
+        failed_trials,
+        read_campaign,
+        run_history,
+    )
 
     db = db_of(args)
     stored = read_campaign(db)
@@ -150,6 +158,16 @@ def cmd_status(args: argparse.Namespace) -> int:
                                                              "remaining")), style="bold")
     console = _console()
     console.print(table)
+    runs = Table(title="runs (code: the fingerprint of the code that computed the results)")
+    for col in ("run", "started", "finished", "swarmcomm", "code", "backend", "done", "failed"):
+        runs.add_column(col, justify="right" if col in ("run", "done", "failed") else "left")
+    for r in run_history(db).itertuples():
+        where = r.backend + (f" x{int(r.workers)}" if r.workers == r.workers and r.workers
+                             else "")
+        state = " (interrupted)" if r.interrupted == 1 else ""
+        runs.add_row(str(r.id), str(r.started), (r.finished or "-") + state, str(r.version),
+                     r.code or "-", where, _count(int(r.done)), _count(int(r.failed)))
+    console.print(runs)
     if args.failed:
         for key, error in failed_trials(db):
             console.print(f"failed {key}: {error}")

@@ -41,8 +41,15 @@ from swarmcomm.campaign.design import Campaign, Cell, Trial, trial_seed
 from swarmcomm.campaign.design import cell_config_json as _cell_json
 from swarmcomm.campaign.progress import Meter, progress_bar
 from swarmcomm.campaign.store import PathLike, ResultStore
-from swarmcomm.campaign.work import BatchJob, error_text, failed_outcomes, run_batch
+from swarmcomm.campaign.work import (
+    BatchJob,
+    BatchResult,
+    error_text,
+    failed_outcomes,
+    run_batch,
+)
 from swarmcomm.config import ConfigError
+from swarmcomm.provenance import code_fingerprint
 from swarmcomm.registry import load_plugins
 
 __all__ = ["BatchJob", "Batch", "RunReport", "run_batch", "plan_batches", "run_campaign",
@@ -152,6 +159,9 @@ class RunReport:
         ``inline``, ``local`` or ``dask``.
     workers : int
         Worker processes (local) or threads (dask).
+    refused : list of str
+        Workers whose results were refused (other code than the driver's); their batches
+        ran elsewhere.
     """
 
     planned: int
@@ -164,6 +174,7 @@ class RunReport:
     backend: str = ""
     workers: int = 0
     failures: list[tuple[str, str]] = field(default_factory=list)
+    refused: list[str] = field(default_factory=list)
 
     @property
     def rate(self) -> float:
@@ -234,6 +245,15 @@ def _drive(backend: Any, batches: list[Batch], store: ResultStore, report: RunRe
             inflight[backend.submit(batch.job)] = batch
         for handle, result in backend.wait(list(inflight)):
             batch = inflight.pop(handle)
+            if isinstance(result, BatchResult):
+                if result.fingerprint != code_fingerprint():
+                    # Another code computed it: store none of it, and run it elsewhere.
+                    if result.worker not in report.refused:
+                        report.refused.append(result.worker)
+                    backend.refuse(result.worker, _other_code(result))
+                    queue.appendleft(batch)
+                    continue
+                result = result.outcomes
             if isinstance(result, WorkerLost):
                 batch.lost += 1
                 if batch.lost < MAX_LOST:
@@ -310,6 +330,7 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
         raise
     report = RunReport(planned=campaign.total_trials, skipped=0, backend=backend.name,
                        workers=backend.workers)
+    stopped = True  # by an error: workers still busy are stopped, not awaited
     try:
         with _Lock(path):
             store = ResultStore(path, campaign)
@@ -317,10 +338,17 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
                 _run(campaign, store, backend, report, size, progress, modules)
             finally:
                 store.close()
+        stopped = report.interrupted
     finally:
-        backend.close(terminate=report.interrupted)
+        backend.close(terminate=stopped)
         report.elapsed = time.perf_counter() - start
     return report
+
+
+def _other_code(result: BatchResult) -> str:
+    return (f"worker {result.worker} runs other code than this driver (code fingerprint "
+            f"{result.fingerprint}, the driver's {code_fingerprint()}): install the same "
+            "swarmcomm, numba and numpy everywhere")
 
 
 def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...]) -> None:
@@ -329,6 +357,11 @@ def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...]) ->
     models = sorted({m.model for m in campaign.models})
     tasks = sorted({d.task for d in campaign.tasks})
     for where, got in backend.probe(plugins, models, tasks).items():
+        if got.get("fingerprint") != code_fingerprint():
+            raise ConfigError(f"{where} runs other code than this driver (code fingerprint "
+                              f"{got.get('fingerprint')}, the driver's {code_fingerprint()}): "
+                              "install the same swarmcomm, numba and numpy everywhere",
+                              field="scheduler")
         if got["error"]:
             raise ConfigError(f"{where}: {got['error']}", field="plugin")
         if got["missing"]:
@@ -343,7 +376,7 @@ def _run(campaign: Campaign, store: ResultStore, backend: Any, report: RunReport
          progress: bool, plugins: tuple[str, ...]) -> None:
     batches = plan_batches(campaign, store.finished_keys(), size, plugins)
     report.skipped = report.planned - sum(len(b) for b in batches)
-    run_id = store.start_run(backend.name, backend.workers)
+    run_id = store.start_run(backend.name, backend.workers, code_fingerprint())
     try:
         cost = campaign.trials * sum(cell_cost(c) for c in campaign.cells)
         meter = Meter(campaign.name, report.planned, cost, report.skipped,

@@ -336,6 +336,20 @@ def campaign_status(db_path: PathLike) -> pd.DataFrame:
                                        "remaining"]).set_index("task")
 
 
+def run_history(db_path: PathLike) -> pd.DataFrame:
+    """One row per driver run: ``id, started, finished, version, code, backend, workers, done,
+    failed, interrupted`` (``code``: the fingerprint of the code that computed the results;
+    empty for runs recorded before it was)."""
+    import pandas as pd
+
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        _stored(conn, db_path)
+        columns = {r[1] for r in conn.execute("PRAGMA table_info(runs)")}
+        code = "code" if "code" in columns else "'' AS code"
+        return pd.read_sql_query(f"SELECT id, started, finished, version, {code}, backend, "
+                                 "workers, done, failed, interrupted FROM runs ORDER BY id", conn)
+
+
 def failed_trials(db_path: PathLike) -> list[tuple[str, str]]:
     """``(key, error)`` of every failed trial, in plan order."""
     with contextlib.closing(_open_readonly(db_path)) as conn:
@@ -517,7 +531,7 @@ class ResultStore:
             conn.execute("CREATE TABLE runs (id INTEGER PRIMARY KEY, started TEXT NOT NULL, "
                          "finished TEXT, version TEXT NOT NULL, backend TEXT NOT NULL, "
                          "workers INTEGER, done INTEGER NOT NULL DEFAULT 0, "
-                         "failed INTEGER NOT NULL DEFAULT 0, interrupted INTEGER)")
+                         "failed INTEGER NOT NULL DEFAULT 0, interrupted INTEGER, code TEXT)")
             conn.execute("INSERT INTO campaign VALUES (1, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                          (SCHEMA_VERSION, c.name, c.seed, c.trials, c.fingerprint,
                           json.dumps(c.definition()), json.dumps(factors), self.version, _now()))
@@ -530,11 +544,15 @@ class ResultStore:
         """Keys of the trials stored as done (failed ones are run again)."""
         return {r[0] for r in self.conn.execute("SELECT key FROM trials WHERE status = 'done'")}
 
-    def start_run(self, backend: str, workers: int | None) -> int:
-        """Record the start of a driver run; returns its id."""
+    def start_run(self, backend: str, workers: int | None, code: str) -> int:
+        """Record the start of a driver run and the fingerprint of the code that computes its
+        results (:func:`swarmcomm.provenance.code_fingerprint`); returns its id."""
         with self.transaction() as conn:
-            cur = conn.execute("INSERT INTO runs (started, version, backend, workers) "
-                               "VALUES (?, ?, ?, ?)", (_now(), self.version, backend, workers))
+            if "code" not in {r[1] for r in conn.execute("PRAGMA table_info(runs)")}:
+                conn.execute("ALTER TABLE runs ADD COLUMN code TEXT")  # a database from 0.1
+            cur = conn.execute("INSERT INTO runs (started, version, backend, workers, code) "
+                               "VALUES (?, ?, ?, ?, ?)",
+                               (_now(), self.version, backend, workers, code))
         return int(cur.lastrowid)
 
     def finish_run(self, run_id: int, done: int, failed: int, interrupted: bool) -> None:

@@ -15,10 +15,12 @@ from typing import Any
 from swarmcomm.campaign.design import config_from_json
 from swarmcomm.campaign.store import TrialOutcome
 from swarmcomm.config import ConfigError
+from swarmcomm.provenance import code_fingerprint, process_label
 from swarmcomm.registry import load_plugins
 from swarmcomm.simulate import simulate_batch
 
-__all__ = ["BatchJob", "run_batch", "probe_worker", "failed_outcomes", "error_text"]
+__all__ = ["BatchJob", "BatchResult", "run_batch", "probe_worker", "failed_outcomes",
+           "error_text"]
 
 @dataclass(frozen=True)
 class BatchJob:
@@ -43,6 +45,16 @@ class BatchJob:
     series: bool = False
 
 
+@dataclass(frozen=True)
+class BatchResult:
+    """What a worker returns: the batch's outcomes, the fingerprint of the code that computed
+    them (:func:`swarmcomm.provenance.code_fingerprint`) and where it ran."""
+
+    outcomes: list[TrialOutcome]
+    fingerprint: str
+    worker: str
+
+
 def probe_worker(plugins: Sequence[str], models: Sequence[str],
                  tasks: Sequence[str]) -> dict[str, Any]:
     """What a worker knows: its swarmcomm version, and the models and tasks it lacks after
@@ -51,7 +63,8 @@ def probe_worker(plugins: Sequence[str], models: Sequence[str],
     from swarmcomm.comm.base import MODELS
     from swarmcomm.tasks.base import TASKS
 
-    out: dict[str, Any] = {"version": swarmcomm.__version__, "error": "", "missing": []}
+    out: dict[str, Any] = {"version": swarmcomm.__version__, "error": "", "missing": [],
+                           "fingerprint": code_fingerprint()}
     try:
         load_plugins(plugins)
     except ConfigError as err:
@@ -76,8 +89,17 @@ def failed_outcomes(keys: Sequence[str], error: str) -> list[TrialOutcome]:
     return [TrialOutcome(k, "failed", {}, 0.0, error) for k in keys]
 
 
-def run_batch(job: BatchJob) -> list[TrialOutcome]:
+def run_batch(job: BatchJob) -> BatchResult:
     """Run one batch; never raises for a failing trial.
+
+    Returns the outcomes (one per key, in order) with this process's code fingerprint and
+    label: the driver stores them only if the fingerprint is its own.
+    """
+    return BatchResult(_outcomes(job), code_fingerprint(), process_label())
+
+
+def _outcomes(job: BatchJob) -> list[TrialOutcome]:
+    """The outcomes of one batch.
 
     The trials run together in one :func:`simulate_batch` call; if that raises, each trial is
     run alone so that only the failing ones are stored as failed.
@@ -103,7 +125,7 @@ def run_batch(job: BatchJob) -> list[TrialOutcome]:
         if len(job.keys) == 1:
             return failed_outcomes(job.keys, error_text(err))
         return [out for k, s in zip(job.keys, job.seeds, strict=True)
-                for out in run_batch(BatchJob(job.config, (k,), (s,), job.plugins,
+                for out in _outcomes(BatchJob(job.config, (k,), (s,), job.plugins,
                                               job.series))]
     return [TrialOutcome(k, "done", dict(r.metrics), float(r.wall_time),
                          series=dict(r.series) if job.series else None)
