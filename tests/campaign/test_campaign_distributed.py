@@ -140,7 +140,7 @@ def _worker(address: str, path, name: str):
 
     env = {**os.environ, "PYTHONPATH": str(path)}
     return subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
-                             "--nthreads", "1", "--no-nanny", "--name", name],
+                             "--nthreads", "1", "--no-nanny", "--no-dashboard", "--name", name],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
@@ -152,7 +152,8 @@ def _wait_workers(address: str, n: int) -> None:
 @pytest.mark.slow
 def test_a_worker_with_other_code_is_refused_at_connect(altered, tiny, tmp_path, capsys):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=40) as c:
+                                  dashboard_address=":0", worker_dashboard_address=None,
+                                  silence_logs=40) as c:
         bad = _worker(c.scheduler_address, altered, "altered")
         try:
             _wait_workers(c.scheduler_address, 2)
@@ -173,7 +174,8 @@ def test_a_late_joiner_with_other_code_is_refused_and_its_batches_rerun(altered,
     reference = tmp_path / "reference.sqlite"
     run_campaign(load_campaign(slow), reference, workers=0)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, silence_logs=40) as c:
+                                  dashboard_address=":0", worker_dashboard_address=None,
+                                  silence_logs=40) as c:
         db = tmp_path / "dask.sqlite"
         result = {}
 
