@@ -241,6 +241,29 @@ def test_killed_pool_worker_has_its_batch_rerun(slow, tmp_path):
     assert_same_db(db, reference)
 
 
+@pytest.mark.slow
+def test_worker_killed_before_its_first_batch_has_it_rerun(slow, tmp_path):
+    import threading
+
+    reference = tmp_path / "reference.sqlite"
+    run_campaign(load_campaign(slow), reference, workers=0)
+    db = tmp_path / "results.sqlite"
+    result = {}
+    thread = threading.Thread(target=lambda: result.update(
+        report=run_campaign(load_campaign(slow), db, workers=2)))
+    thread.start()
+    deadline = time.monotonic() + 120
+    # The database appears once the workers have answered the probe, before any batch ends.
+    while not (db.exists() and len(_pool_workers()) == 2) and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert count_rows(db) == 0  # no batch has finished yet
+    os.kill(_pool_workers()[0], signal.SIGKILL)
+    thread.join(300)
+    report = result["report"]
+    assert (report.failed, report.remaining) == (0, 0)
+    assert_same_db(db, reference)
+
+
 def test_plain_progress_lines_when_stderr_is_not_a_terminal(tiny, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(progress, "PROGRESS_EVERY", 0.0)
     run_campaign(load_campaign(tiny), tmp_path / "p.sqlite", workers=0, progress=True)

@@ -129,6 +129,9 @@ class _LocalPool:
         self._ctx = _mp_context()
         self._generation = 0
         self._finished = 0  # batches finished by the current pool
+        # Workers answered the probe: they can start, so a pool that breaks later lost a
+        # worker (killed), whether or not a batch had finished; its batches are re-queued.
+        self._started = False
         self._pool = self._new_pool()
         self._born: dict[cf.Future, int] = {}
 
@@ -142,9 +145,11 @@ class _LocalPool:
     def probe(self, *args: Any) -> dict[str, dict[str, Any]]:
         futures = [self._pool.submit(probe_worker, *args) for _ in range(self.workers)]
         try:
-            return {f"local worker {i + 1}": f.result() for i, f in enumerate(futures)}
+            answers = {f"local worker {i + 1}": f.result() for i, f in enumerate(futures)}
         except cf.process.BrokenProcessPool:
             raise ConfigError(_NO_START) from None
+        self._started = True
+        return answers
 
     def submit(self, job: BatchJob) -> cf.Future:
         try:
@@ -152,7 +157,7 @@ class _LocalPool:
         except cf.process.BrokenProcessPool:
             # A worker died after the last wait() returned: the batches it held come back as
             # lost from wait(); this one goes to a fresh pool.
-            if not self._finished:
+            if not (self._finished or self._started):
                 raise ConfigError(_NO_START) from None
             self._restart()
             fut = self._pool.submit(run_batch, job)
@@ -169,7 +174,7 @@ class _LocalPool:
                 self._finished += born == self._generation
             except cf.process.BrokenProcessPool as err:
                 if born == self._generation:
-                    if not self._finished:
+                    if not (self._finished or self._started):
                         raise ConfigError(_NO_START) from None
                     self._restart()
                 out.append((fut, WorkerLost(f"worker process died: {err}")))

@@ -125,9 +125,11 @@ __all__ = [
 ]
 
 #: Largest campaign accepted, in cells and in trials (the paper's is 4,608 cells and 115,200
-#: trials): a bigger design is refused before anything is expanded or allocated.
-MAX_CELLS = 1_000_000
-MAX_TRIALS = 100_000_000
+#: trials): a bigger design is refused before anything is expanded or allocated. Every cell
+#: holds a validated configuration (a few kB) and the plan holds every batch, so these bound
+#: the driver's memory to about 1 GB.
+MAX_CELLS = 100_000
+MAX_TRIALS = 10_000_000
 
 #: Trials per simulate_batch call unless the campaign says otherwise: large enough to amortise
 #: per-iteration overheads, small enough to balance work over the workers.
