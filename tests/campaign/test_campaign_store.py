@@ -232,3 +232,34 @@ def test_a_second_driver_through_a_symlink_or_hard_link_is_refused(tmp_path):
                     pass
     with _Lock(tmp_path / "via_hardlink.sqlite"):  # free again once the first has finished
         pass
+
+
+@pytest.fixture
+def read_only_copy(tmp_path):
+    """golden.sqlite on a read-only filesystem (a tmpfs remounted read-only; needs root)."""
+    import shutil
+    import subprocess
+
+    mnt = tmp_path / "ro"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "tmpfs", str(mnt)],
+                      capture_output=True).returncode != 0:
+        pytest.skip("cannot mount a filesystem here (needs root)")
+    try:
+        shutil.copy(GOLDEN, mnt / "r.sqlite")
+        assert subprocess.run(["mount", "-o", "remount,ro", str(mnt)]).returncode == 0
+        yield mnt / "r.sqlite"
+    finally:
+        subprocess.run(["umount", str(mnt)])
+
+
+def test_a_database_on_a_read_only_filesystem_is_read_and_not_written(read_only_copy, tmp_path,
+                                                                      capsys):
+    assert len(load_results(read_only_copy)) == 168
+    assert main(["campaign", "status", str(read_only_copy)]) == 0
+    assert main(["export", str(read_only_copy), "--out", str(tmp_path / "x.csv")]) == 0
+    capsys.readouterr()
+    golden_yaml = GOLDEN.with_suffix(".yaml")
+    assert main(["campaign", "run", str(golden_yaml), "--db", str(read_only_copy),
+                 "--workers", "0"]) == 2
+    assert "Read-only file system" in capsys.readouterr().err
