@@ -127,6 +127,15 @@ def test_network_validates_like_simulate(tmp_path, content, options, named):
     assert len(lines) == 1 and named in lines[0], r.stderr
 
 
+def test_network_refuses_obstacles_of_absurd_size(tmp_path):
+    tracks = tmp_path / "tracks.csv"
+    tracks.write_text("x,y,heading\n0,0,0\n10,0,0\n")
+    obstacles = tmp_path / "obstacles.csv"
+    obstacles.write_text("x,y,radius\n5,5,1e308\n")  # used to crash the visual kernel
+    r = run("network", str(tracks), "--obstacles", str(obstacles))
+    assert r.returncode == 2 and "obstacles" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_network_reads_a_csv_with_a_byte_order_mark(tmp_path):
     f = tmp_path / "tracks.csv"
     f.write_bytes(b"\xef\xbb\xbfx,y,heading\n0,0,0\n10,0,0\n")

@@ -259,6 +259,14 @@ def test_designs_beyond_the_stated_size_are_refused_before_expansion(tmp_path):
         load_campaign("paper", trials=10**9)
 
 
+def test_a_trial_count_written_as_a_float_is_refused(tmp_path):
+    path = tmp_path / "t.yaml"
+    for text in ("1e12", "1.0e12"):  # a string and a float in YAML: neither an integer
+        path.write_text(f"trials: {text}\ntasks: [flock]\nmodels: [metric]\n")
+        with pytest.raises(ConfigError, match="trials: expected an integer"):
+            load_campaign(path)
+
+
 @pytest.mark.parametrize("key", ["seed", "trials"])
 def test_integers_beyond_the_databases_range_are_refused(tmp_path, key):
     path = tmp_path / "big.yaml"

@@ -191,6 +191,9 @@ def test_a_database_path_with_uri_characters_reads_and_resumes(tmp_path):
     shutil.copy(GOLDEN, db)
     assert len(load_results(db)) == 168
     assert read_campaign(db).name == "golden"
+    assert len(campaign_status(db)) == 7
+    report = run_campaign(load_campaign(GOLDEN.with_suffix(".yaml")), db, workers=0)
+    assert (report.done, report.skipped, report.remaining) == (0, 168, 0)  # resumed: all done
 
 
 def test_a_damaged_database_is_refused_by_every_command(tmp_path):
