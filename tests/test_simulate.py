@@ -123,3 +123,15 @@ def test_cold_cache_says_so_once_and_compile_time_is_not_wall_time(tmp_path):
     assert json.loads(cold.stdout)["wall_time"] < elapsed / 10
     warm = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
     assert "compiling" not in warm.stderr
+
+
+def test_json_summary_carries_the_resolved_configuration_and_versions():
+    import swarmcomm
+    from swarmcomm.configure import make_config
+
+    out = swarmcomm.simulate("goal", model="visual", N=20, steps=5, seed=2).to_dict()
+    assert out["config"]["N"] == 20 and out["config"]["task"] == "goal"
+    assert out["config"]["d_vis"] is None or out["config"]["d_vis"] > 0
+    assert {"swarmcomm", "code", "numba", "numpy", "python"} <= set(out["provenance"])
+    assert make_config("goal", **{k: v for k, v in out["config"].items()
+                                            if k != "task"}).flat() == out["config"]

@@ -15,7 +15,7 @@ import os
 import socket
 from pathlib import Path
 
-__all__ = ["code_fingerprint", "process_label"]
+__all__ = ["code_fingerprint", "process_label", "versions"]
 
 
 @functools.lru_cache(maxsize=1)
@@ -42,3 +42,20 @@ def process_label() -> str:
         return str(get_worker().address)
     except (ImportError, ValueError):  # not inside a Dask worker
         return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def versions() -> dict[str, str]:
+    """The versions that produced an output: swarmcomm (and its code fingerprint), numpy,
+    numba, scipy, pandas, statsmodels and Python."""
+    import platform
+    from importlib import metadata
+
+    from swarmcomm import __version__
+
+    out = {"swarmcomm": __version__, "code": code_fingerprint(), "python": platform.python_version()}
+    for name in ("numpy", "numba", "scipy", "pandas", "statsmodels"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:  # pragma: no cover - every one is a dependency
+            out[name] = "absent"
+    return out

@@ -37,6 +37,7 @@ from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
 from swarmcomm.kernels.rng import trial_generator, trial_key
 from swarmcomm.metrics.order import order_parameters
+from swarmcomm.provenance import versions
 from swarmcomm.tasks.base import get_task
 
 __all__ = ["TrialResult", "Frame", "simulate", "simulate_batch", "seed_sequence"]
@@ -90,7 +91,9 @@ class TrialResult:
     frames: list[Frame] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready summary: task, model, seed, metrics and the per-iteration series."""
+        """JSON-ready summary: task, model, seed, metrics, the per-iteration series, the full
+        resolved configuration (every parameter by its flat name) and the versions that
+        computed it (:func:`swarmcomm.provenance.versions`)."""
         return {
             "task": self.task,
             "model": self.model,
@@ -100,6 +103,9 @@ class TrialResult:
             "wall_time": self.wall_time,
             **{k: _json_float(v) for k, v in self.metrics.items()},
             "series": {k: [_json_float(x) for x in v] for k, v in self.series.items()},
+            "config": {k: _json_float(v) if isinstance(v, float) else v
+                       for k, v in self.config.flat().items()},
+            "provenance": versions(),
         }
 
 

@@ -37,6 +37,12 @@ def fake_store(monkeypatch, campaign_factory):
 
     module = types.ModuleType("swarmcomm.campaign.store")
     module.load_results = load_results
+    # What the report's provenance reads from a database.
+    module.read_campaign = lambda db_path: types.SimpleNamespace(
+        definition={"trials": 1}, seed=4, name="fake")
+    module.run_history = lambda db_path: pd.DataFrame(
+        columns=["id", "started", "finished", "version", "code", "backend", "workers", "done",
+                 "failed", "interrupted"])
     monkeypatch.setitem(sys.modules, "swarmcomm.campaign.store", module)
     return calls
 

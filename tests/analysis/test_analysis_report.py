@@ -224,3 +224,24 @@ def test_empty_frame_writes_a_report(tmp_path):
     tables = analyze_frame(frame, tmp_path)
     assert all(t.empty for t in tables.values())
     assert "0 trials" in (tmp_path / "report.md").read_text()
+
+
+def test_report_states_and_keeps_its_provenance(tmp_path):
+    import json
+    from pathlib import Path
+
+    import yaml
+
+    from swarmcomm.analysis import analyze
+
+    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+    analyze(db, tmp_path / "rep")
+    rep = tmp_path / "rep"
+    lines = (rep / "report.md").read_text().splitlines()
+    assert lines[2].startswith("Campaign: golden (seed 20261216")
+    assert lines[4].startswith("Computed by: 1 run(s) from 2026-12-16")
+    assert lines[6].startswith("Analysed by swarmcomm")
+    definition = yaml.safe_load((rep / "provenance" / "campaign.yaml").read_text())
+    assert definition["name"] == "golden" and definition["trials"] == 1
+    assert "numba" in json.loads((rep / "provenance" / "versions.json").read_text())["analysis"]
+    assert (rep / "provenance" / "runs.csv").read_text().count("\n") == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import sqlite3
 from pathlib import Path
@@ -100,8 +101,14 @@ def test_status_and_export(done_db, tmp_path, capsys):
         assert main(["export", "--db", str(done_db), "--format", fmt, "--out",
                      str(out_file)]) == 0
         back = pd.read_csv(out_file) if fmt == "csv" else pd.read_parquet(out_file)
-        assert list(back.columns) == list(frame.columns) and len(back) == len(frame)
+        # every column of load_results, then each trial's full configuration
+        assert list(back.columns) == [*frame.columns, "config"] and len(back) == len(frame)
         assert np.allclose(back["D"], frame["D"]) and (back["key"] == frame["key"]).all()
+        cells = {c.key: c for c in load_campaign(done_db.parent / "tiny.yaml").cells}
+        for key, text in zip(back["key"], back["config"], strict=True):
+            cfg = config_from_json(text)  # the export rebuilds each trial's configuration
+            assert cfg.flat() == json.loads(text) | {"task": cfg.task}
+            assert cfg == cells[key.rpartition("/")[0]].config
     assert main(["export", "--db", str(done_db), "--out", str(tmp_path / "x.txt")]) == 2
     assert "give --format csv or parquet" in capsys.readouterr().err
 
@@ -266,3 +273,16 @@ def test_a_database_on_a_read_only_filesystem_is_read_and_not_written(read_only_
     assert main(["campaign", "run", str(golden_yaml), "--db", str(read_only_copy),
                  "--workers", "0"]) == 2
     assert "Read-only file system" in capsys.readouterr().err
+
+
+def test_parquet_export_carries_the_definition_runs_and_versions(tmp_path):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "g.parquet"
+    assert main(["export", str(GOLDEN), "--out", str(out)]) == 0
+    meta = json.loads(pq.read_table(out).schema.metadata[b"swarmcomm"])
+    assert meta["campaign"]["name"] == "golden" and meta["seed"] == 20261216
+    assert len(meta["runs"]) == 1 and meta["runs"][0]["done"] == 168
+    assert {"swarmcomm", "code", "numpy", "numba", "python"} <= set(meta["exported_by"])
+    frame = pd.read_parquet(out)
+    assert str(frame["N"].dtype) in ("int64", "Int64")  # an integer factor stays an integer

@@ -41,6 +41,12 @@ import pandas as pd
 
 from swarmcomm.analysis import plots
 from swarmcomm.analysis.inputs import PathLike, check_options, load_reference, prepare
+from swarmcomm.analysis.provenance import (
+    Provenance,
+    from_database,
+    provenance_lines,
+    write_provenance,
+)
 from swarmcomm.analysis.stats import (
     META_COLUMNS,
     OneWayResult,
@@ -480,7 +486,8 @@ def _recommendations(tasks: Sequence[str], ctx: _Context) -> list[Block]:
 # --------------------------------------------------------------------------- entry points
 
 
-def _header(frame: pd.DataFrame, ctx: _Context, reference: PathLike | None) -> list[Block]:
+def _header(frame: pd.DataFrame, ctx: _Context, reference: PathLike | None,
+            prov: Provenance) -> list[Block]:
     done = int((frame["status"] == "done").sum())
     ref = f"; reference values from {reference}" if reference is not None else ""
     text = (f"{len(frame)} trials, {done} finished and analysed, {len(frame) - done} left out "
@@ -488,7 +495,9 @@ def _header(frame: pd.DataFrame, ctx: _Context, reference: PathLike | None) -> l
             f"comparisons, alpha = {_fmt(ctx.alpha)}{ref}. Figures are box plots (box: "
             "quartiles, line: median, whiskers: 1.5 IQR, dots: outliers); each caption gives "
             "the trials it rests on. Tables are in tables/*.csv.")
-    blocks: list[Block] = [Heading(1, "swarmcomm analysis report"), Para(text)]
+    blocks: list[Block] = [Heading(1, "swarmcomm analysis report")]
+    blocks += [Para(line) for line in provenance_lines(prov)]
+    blocks.append(Para(text))
     if "OVL" in frame.columns and done:
         worst = float(frame.loc[frame["status"] == "done", "OVL"].max())
         blocks.append(Para(f"Rigid bodies: the deepest overlap of two bodies (or of a body and a "
@@ -516,8 +525,8 @@ def _trials_block(ctx: _Context) -> list[Block]:
 
 
 def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
-                  reference: PathLike | None = None,
-                  metrics: Sequence[str] | None = None) -> dict[str, pd.DataFrame]:
+                  reference: PathLike | None = None, metrics: Sequence[str] | None = None,
+                  provenance: Provenance | None = None) -> dict[str, pd.DataFrame]:
     """Analyse a results table and write the report folder.
 
     Parameters
@@ -537,6 +546,10 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         CSV of reference values (task, metric, model, mean, sd), shown beside ours.
     metrics : sequence of str, optional
         Metric columns to analyse; default :func:`~swarmcomm.analysis.stats.default_metrics`.
+    provenance : Provenance, optional
+        Where the results come from (:func:`swarmcomm.analysis.provenance.from_database`);
+        written to ``provenance/`` and stated in the header. Default: this analysis's
+        versions only.
 
     Returns
     -------
@@ -574,9 +587,12 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         body: list[Block] = []
         for task in tasks:
             body += _analyse_task(frame[frame["task"] == task], task, ctx)
-        head = _header(frame, ctx, reference) + _trials_block(ctx) + _recommendations(tasks, ctx)
+        prov = provenance if provenance is not None else Provenance()
+        head = (_header(frame, ctx, reference, prov) + _trials_block(ctx)
+                + _recommendations(tasks, ctx))
         tables = ctx.tables()
         write_report(ctx.out_dir, head + body, tables)
+        write_provenance(ctx.out_dir, prov)
     return tables
 
 
@@ -615,4 +631,4 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
 
     frame = load_results(path)
     return analyze_frame(frame, out_dir, n_top=n_top, alpha=alpha, reference=reference,
-                         metrics=metrics)
+                         metrics=metrics, provenance=from_database(path))

@@ -176,8 +176,13 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- export
 def cmd_export(args: argparse.Namespace) -> int:
-    """Write one row per trial (the columns of ``load_results``) as CSV or Parquet."""
-    from swarmcomm.campaign.store import load_results
+    """Write one row per trial (the columns of ``load_results``, then ``config``: the cell's
+    full configuration as JSON) as CSV or Parquet; Parquet also carries the campaign
+    definition, the run history and the versions in its metadata."""
+    import json
+
+    from swarmcomm.campaign.store import cell_configs, load_results, read_campaign, run_history
+    from swarmcomm.provenance import versions
 
     out = Path(args.out)
     fmt = args.format or {".csv": "csv", ".parquet": "parquet"}.get(out.suffix.lower())
@@ -185,17 +190,30 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise ConfigError(f"cannot tell the format of {out}: give --format csv or parquet",
                           field="format")
     check_output_path(out)  # before reading a large database
+    db = db_of(args)
     if args.series:
         from swarmcomm.campaign.store import load_series
 
-        frame = load_series(db_of(args))
+        frame = load_series(db)
     else:
-        frame = load_results(db_of(args))
+        frame = load_results(db)
+        configs = cell_configs(db)
+        frame["config"] = [configs.get(k.rpartition("/")[0]) for k in frame["key"]]
     with atomic_file(out) as tmp:  # a killed export leaves the old file, or none
         if fmt == "csv":
             frame.to_csv(tmp, index=False)
         else:
-            frame.to_parquet(tmp, index=False)
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            stored = read_campaign(db)
+            table = pa.Table.from_pandas(frame, preserve_index=False)
+            meta = {"campaign": stored.definition, "seed": stored.seed,
+                    "runs": json.loads(run_history(db).to_json(orient="records")),
+                    "exported_by": versions()}
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   b"swarmcomm": json.dumps(meta).encode()})
+            pq.write_table(table, tmp)
     print(f"{_count(len(frame))} trials -> {out}")
     return 0
 

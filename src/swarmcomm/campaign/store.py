@@ -256,10 +256,14 @@ def read_campaign(db_path: PathLike) -> StoredCampaign:
 
 
 def _as_numeric(series: pd.Series) -> pd.Series:
-    """Numbers as numbers (None -> NaN); a column holding text stays as it is."""
+    """Numbers as numbers (None -> NaN, or <NA> in an integer column); a column holding text
+    stays as it is."""
     import pandas as pd
 
     values = series.dropna()
+    if len(values) and values.map(lambda v: isinstance(v, int) and not isinstance(v, bool)).all():
+        # Integer factors stay integers where another task lacks them (pandas' nullable Int64).
+        return pd.to_numeric(series, errors="coerce").astype("Int64")
     if values.map(lambda v: isinstance(v, int | float) and not isinstance(v, bool)).all():
         return pd.to_numeric(series, errors="coerce")
     return series
@@ -334,6 +338,14 @@ def campaign_status(db_path: PathLike) -> pd.DataFrame:
                      "failed": failed, "remaining": planned - done})
     return pd.DataFrame(rows, columns=["task", "cells", "trials", "done", "failed",
                                        "remaining"]).set_index("task")
+
+
+def cell_configs(db_path: PathLike) -> dict[str, str]:
+    """Each cell's full configuration as stored (JSON of every parameter by its flat name),
+    by cell key (a trial key less its ``/replicate``)."""
+    with contextlib.closing(_open_readonly(db_path)) as conn:
+        _stored(conn, db_path)
+        return dict(conn.execute("SELECT cell, config FROM cells"))
 
 
 def run_history(db_path: PathLike) -> pd.DataFrame:
