@@ -55,6 +55,9 @@ def test_atomic_file_keeps_the_old_file_when_writing_fails(tmp_path):
         assert tmp.suffix == ".csv" and tmp.parent == tmp_path
         tmp.write_text("new\n")
     assert out.read_text() == "new\n"
+    mask = os.umask(0)
+    os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~mask  # not mkstemp's private 0600
 
 
 def test_output_paths_that_cannot_be_files_are_refused(tmp_path):

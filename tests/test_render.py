@@ -280,3 +280,17 @@ def test_render_leaves_the_matplotlib_backend_alone(tmp_path):
     r = simulate("flock", seed=1, N=10, steps=10, record=[10])
     render(r, tmp_path / "x.png", size=200)
     assert matplotlib.get_backend() == before
+
+
+def test_figure_tasks_cli_options_and_formats(tmp_path, capsys):
+    from PIL import Image
+
+    from swarmcomm.cli import main
+
+    out = tmp_path / "sheet.png"
+    assert main(["figure", "tasks", "--tasks", "avoid", "--models", "metric,visual", "--N", "20",
+                 "--at", "20", "--format", "png,svg", "--dpi", "50", "--out", str(out)]) == 0
+    assert Image.open(out).size == (400, 200)  # 2 x 1 panels of 400 px at 100 -> 50 dpi
+    assert out.with_suffix(".svg").stat().st_size > 0
+    assert main(["figure", "tasks", "--tasks", "nosuch", "--out", str(out)]) == 2
+    assert main(["figure", "tasks", "--format", "bmp", "--out", str(out)]) == 2

@@ -298,6 +298,10 @@ def _add_bench(sub) -> None:
 
 # ----------------------------------------------------------------------------- figure
 def cmd_figure(args: argparse.Namespace) -> int:
+    from swarmcomm.analysis.inputs import check_dpi, figure_formats
+
+    formats = figure_formats(args.format) if args.format else None
+    dpi = check_dpi(args.dpi)
     if args.kind == "series":
         from swarmcomm.analysis.series import plot_series
         from swarmcomm.campaign.store import load_series
@@ -306,13 +310,17 @@ def cmd_figure(args: argparse.Namespace) -> int:
             raise ConfigError("figure series needs a results database (DB.sqlite)", field="db")
         out = args.out or "series.png"
         path = plot_series(load_series(args.db), out, series=args.series.split(","),
-                           n_top=args.n_top)
+                           n_top=args.n_top, dpi=dpi, formats=formats)
         print(f"wrote {path}")
         return 0
     from swarmcomm.render import figure_tasks
 
-    path = figure_tasks(args.out or "tasks.png", N=args.N, seed=args.seed, at=args.at)
-    print(f"wrote {path}")
+    tasks = [t for t in args.tasks.split(",") if t] if args.tasks else None
+    models = [m for m in args.models.split(",") if m]
+    path = figure_tasks(args.out or "tasks.png", models=models, tasks=tasks, N=args.N,
+                        seed=args.seed, at=args.at, formats=formats, dpi=dpi)
+    print(f"wrote {path}" + (f" (and {', '.join(formats[1:])})" if formats and
+                             len(formats) > 1 else ""))
     return 0
 
 
@@ -332,6 +340,14 @@ def _add_figure(sub) -> None:
     p.add_argument("--N", type=int, default=50)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--at", type=int, default=None, help="iteration shown in every panel")
+    p.add_argument("--tasks", default=None, metavar="T1,T2",
+                   help="with tasks: the rows (default: the study's six tasks)")
+    p.add_argument("--models", default="metric,topological,visual", metavar="M1,M2",
+                   help="with tasks: the columns [metric,topological,visual]")
+    p.add_argument("--format", default=None, metavar="png,pdf,svg",
+                   help="format(s), comma-separated (default: --out's suffix)")
+    p.add_argument("--dpi", type=int, default=200,
+                   help="resolution of raster figures, dots per inch [200]")
     p.set_defaults(func=cmd_figure)
 
 

@@ -20,6 +20,12 @@ from swarmcomm.errors import ConfigError
 __all__ = ["atomic_file", "staged_folder", "check_output_path"]
 
 
+def _umask() -> int:
+    mask = os.umask(0)  # reading the umask means setting it: set it straight back
+    os.umask(mask)
+    return mask
+
+
 def check_output_path(path: str | os.PathLike, field: str = "out") -> Path:
     """``path`` as a file to write: its directory must exist and it must not be a directory."""
     out = Path(path)
@@ -45,6 +51,9 @@ def atomic_file(path: str | os.PathLike, field: str = "out") -> Iterator[Path]:
     tmp = Path(tmp_name)
     try:
         yield tmp
+        # mkstemp makes the file private (0600); give it the mode any new file would get.
+        with contextlib.suppress(OSError):
+            os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)

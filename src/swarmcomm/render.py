@@ -496,7 +496,8 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
                                                               "visual"),
                  tasks: Sequence[str] | None = None,
                  N: int = 50, at: int | None = None, seed: int = 1, steps: int | None = None,
-                 panel: int = 400, links: bool = True, **factors: Any) -> Path:
+                 panel: int = 400, links: bool = True, formats: Sequence[str] | None = None,
+                 dpi: int = 100, **factors: Any) -> Path:
     """Write a sheet like the study's figure of tasks: rows = tasks, columns = models.
 
     Each task's trial is run for every model with the same seed and shortened length
@@ -516,8 +517,13 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
     at
         The iteration shown in every panel (clipped to each task's ``steps``).
     panel
-        Panel size, pixels: the sheet is ``panel * len(models)`` wide and
-        ``panel * len(tasks)`` high.
+        Panel size, pixels at 100 dpi: the sheet is ``panel * len(models)`` wide and
+        ``panel * len(tasks)`` high (``dpi / 100`` times that in a raster file).
+    formats
+        Formats to write (``png``, ``pdf``, ``svg``), each as ``out`` with its suffix replaced;
+        default: ``out``'s suffix.
+    dpi
+        Resolution of raster files, dots per inch.
 
     Returns
     -------
@@ -539,12 +545,18 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
     panel = int(panel)
     if panel < 100:
         raise ConfigError(f"panel must be >= 100 px, got {panel}")
-    dpi = 100
+    out = Path(out)
+    formats = tuple(formats) if formats else (out.suffix.lower().lstrip(".") or "png",)
+    bad = [f for f in formats if f not in ("png", "pdf", "svg")]
+    if bad:
+        raise ConfigError(f"cannot draw the figure of tasks as {', '.join(bad)}: use png, pdf "
+                          "or svg", field="format")
+    layout = 100  # the panel sizes are pixels at this resolution
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(panel * len(models) / dpi, panel * len(tasks) / dpi), dpi=dpi,
-                 facecolor="white")
+    fig = Figure(figsize=(panel * len(models) / layout, panel * len(tasks) / layout),
+                 dpi=layout, facecolor="white")
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(tasks), len(models), squeeze=False)
     title_px = 44  # two lines of 9 pt title above each panel
@@ -567,6 +579,7 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
             draw_frame(axes[row][col], frame, res.config, links=links, view=view, ticks=False,
                        title=title)
     out.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_file(out) as tmp:
-        fig.savefig(tmp, dpi=dpi, facecolor="white")
-    return out
+    for fmt in formats:
+        with atomic_file(out.with_suffix(f".{fmt}")) as tmp:
+            fig.savefig(tmp, dpi=dpi, facecolor="white")
+    return out.with_suffix(f".{formats[0]}")

@@ -245,3 +245,29 @@ def test_report_states_and_keeps_its_provenance(tmp_path):
     assert definition["name"] == "golden" and definition["trials"] == 1
     assert "numba" in json.loads((rep / "provenance" / "versions.json").read_text())["analysis"]
     assert (rep / "provenance" / "runs.csv").read_text().count("\n") == 2
+
+
+def test_figures_in_every_requested_format_at_the_requested_resolution(tmp_path):
+    from pathlib import Path
+
+    from PIL import Image
+
+    from swarmcomm.analysis import analyze
+    from swarmcomm.config import ConfigError
+
+    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+    tables = analyze(db, tmp_path / "rep", formats="png,pdf,svg", dpi=100, metrics=["NCC"])
+    for rel in tables["figures"]["path"]:
+        assert rel.endswith(".png")  # the report links the PNG
+        for fmt in ("png", "pdf", "svg"):
+            assert (tmp_path / "rep" / rel).with_suffix(f".{fmt}").stat().st_size > 0
+    first = tmp_path / "rep" / tables["figures"]["path"].iloc[0]
+    small = Image.open(first).size
+    analyze(db, tmp_path / "rep200", metrics=["NCC"])  # the default: 200 dpi
+    big = Image.open(tmp_path / "rep200" / tables["figures"]["path"].iloc[0]).size
+    assert big[0] == 2 * small[0] and big[1] == 2 * small[1]
+    with pytest.raises(ConfigError, match="figure format"):
+        analyze(db, tmp_path / "bad", formats="png,gif")
+    with pytest.raises(ConfigError, match="dpi"):
+        analyze(db, tmp_path / "bad", dpi=5)
+    assert not (tmp_path / "bad").exists()

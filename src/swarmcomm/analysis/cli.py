@@ -60,8 +60,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                              "beside ours")
     parser.add_argument("--metrics", type=_metric_list, default=None, metavar="M1,M2",
                         help="metrics to analyse (default: every recorded metric)")
+    add_figure_options(parser)
     parser.set_defaults(func=run_analyze, handler=run_analyze)
     return parser
+
+
+def add_figure_options(parser: argparse.ArgumentParser) -> None:
+    """``--format`` and ``--dpi``, for every command that draws figures."""
+    parser.add_argument("--format", default="png", metavar="png,pdf,svg",
+                        help="figure format(s), comma-separated (default: png)")
+    parser.add_argument("--dpi", type=int, default=200,
+                        help="resolution of raster figures, dots per inch (default: 200)")
 
 
 def run_analyze(args: argparse.Namespace) -> int:
@@ -87,7 +96,8 @@ def run_analyze(args: argparse.Namespace) -> int:
     if not 0.0 < args.alpha < 1.0:
         raise ConfigError(f"--alpha must lie strictly between 0 and 1, got {args.alpha}", "alpha")
     tables = analyze(db_of(args), args.out, n_top=args.n_top, alpha=args.alpha,
-                     reference=args.reference, metrics=args.metrics)
+                     reference=args.reference, metrics=args.metrics, formats=args.format,
+                     dpi=args.dpi)
     n_fig = len(tables["figures"])
     n_rec = len(tables["recommendation"])
     print(f"report written to {args.out / 'report.md'} (and report.html): "

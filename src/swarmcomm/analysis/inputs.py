@@ -26,6 +26,30 @@ def check_options(n_top: int, alpha: float) -> None:
         raise ConfigError(f"n_top must be a positive integer, got {n_top!r}", "n_top")
 
 
+#: Figure formats a report or figure command can write, and the print resolution's bounds.
+FIGURE_FORMATS = ("png", "pdf", "svg")
+DPI_RANGE = (30, 1200)
+
+
+def figure_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
+    """``"png,pdf"`` or ``["png", "pdf"]`` as a tuple of known formats (order kept)."""
+    items = formats.split(",") if isinstance(formats, str) else list(formats)
+    out = tuple(dict.fromkeys(f.strip().lower().lstrip(".") for f in items if f.strip()))
+    bad = [f for f in out if f not in FIGURE_FORMATS]
+    if bad or not out:
+        raise ConfigError(f"figure format(s) {', '.join(bad) or 'none'}: choose from "
+                          f"{', '.join(FIGURE_FORMATS)}", "format")
+    return out
+
+
+def check_dpi(dpi: int) -> int:
+    """A print resolution in dots per inch, within :data:`DPI_RANGE`."""
+    lo, hi = DPI_RANGE
+    if isinstance(dpi, bool) or not isinstance(dpi, int | np.integer) or not lo <= dpi <= hi:
+        raise ConfigError(f"dpi must be an integer from {lo} to {hi}, got {dpi!r}", "dpi")
+    return int(dpi)
+
+
 def load_reference(path: PathLike) -> pd.DataFrame:
     """Read a table of reference values (CSV with columns task, metric, model, mean, sd).
 

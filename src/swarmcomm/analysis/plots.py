@@ -23,6 +23,8 @@ __all__ = ["DPI", "model_colors", "box_stats", "draw_boxes", "plot_overall", "pl
 
 #: Resolution of the PNG figures (small figures, readable at 100 %).
 DPI: int = 90
+#: Default resolution of the written figures (print quality), dots per inch.
+PRINT_DPI: int = 200
 
 _PALETTE: tuple[str, ...] = (
     "#4C72B0", "#DD8452", "#55A868", "#C44E52", "#8172B3",
@@ -175,10 +177,12 @@ def _limits(samples: Sequence[np.ndarray]) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def _save(fig: Figure, path: Path) -> None:
+def _save(fig: Figure, path: Path, formats: Sequence[str], dpi: int) -> None:
+    """Write ``path`` in every format (its suffix replaced), at ``dpi`` for rasters."""
     FigureCanvasAgg(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=DPI)
+    for fmt in formats:
+        fig.savefig(path.with_suffix(f".{fmt}"), dpi=dpi)
 
 
 def _panel_width(models: Sequence[str]) -> float:
@@ -187,7 +191,8 @@ def _panel_width(models: Sequence[str]) -> float:
 
 
 def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: dict[str, str],
-                 title: str, ylabel: str, path: Path) -> None:
+                 title: str, ylabel: str, path: Path, formats: Sequence[str] = ("png",),
+                 dpi: int = PRINT_DPI) -> None:
     """Write one box plot of a metric by model.
 
     Parameters
@@ -201,7 +206,11 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
     title, ylabel : str
         Figure title and y-axis label.
     path : pathlib.Path
-        PNG file to write (its folder is created).
+        File to write (its folder is created), once per format with its suffix replaced.
+    formats : sequence of str
+        ``png``, ``pdf``, ``svg``.
+    dpi : int
+        Resolution of raster formats, dots per inch.
     """
     ax_w = _panel_width(models) + 0.4
     width, height = _LEFT + ax_w + _RIGHT, _TOP + _PANEL_H + 0.3 + _BOTTOM
@@ -211,11 +220,12 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
     draw_boxes(ax, [("", samples)], models, [colors[m] for m in models], _limits(samples), 0.0)
     ax.set_ylabel(ylabel, fontsize=8)
     ax.set_title(title, fontsize=8, y=1.0)
-    _save(fig, path)
+    _save(fig, path, formats, dpi)
 
 
 def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: Sequence[str],
-                   colors: dict[str, str], title: str, ylabel: str, path: Path) -> None:
+                   colors: dict[str, str], title: str, ylabel: str, path: Path,
+                   formats: Sequence[str] = ("png",), dpi: int = PRINT_DPI) -> None:
     """Write box plots of a metric by model, one panel per level of a factor.
 
     Up to four panels per row; every panel shares the y axis.
@@ -230,8 +240,8 @@ def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: S
         Colour per model.
     title, ylabel : str
         Figure title and y-axis label.
-    path : pathlib.Path
-        PNG file to write.
+    path, formats, dpi
+        As in :func:`plot_overall`.
     """
     ncols = min(len(panels), _MAX_COLS)
     nrows = math.ceil(len(panels) / ncols)
@@ -250,4 +260,4 @@ def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: S
         draw_boxes(ax, row, models, face, ylim, gap)
         ax.set_ylabel(ylabel, fontsize=8)
     fig.suptitle(title, fontsize=8.5, y=1 - 0.06 / height, va="top")
-    _save(fig, path)
+    _save(fig, path, formats, dpi)

@@ -40,7 +40,14 @@ import numpy as np
 import pandas as pd
 
 from swarmcomm.analysis import plots
-from swarmcomm.analysis.inputs import PathLike, check_options, load_reference, prepare
+from swarmcomm.analysis.inputs import (
+    PathLike,
+    check_dpi,
+    check_options,
+    figure_formats,
+    load_reference,
+    prepare,
+)
 from swarmcomm.analysis.provenance import (
     Provenance,
     from_database,
@@ -185,8 +192,15 @@ class _Context:
     reference: pd.DataFrame | None
     models: list[str]
     colors: dict[str, str]
+    formats: tuple[str, ...] = ("png",)
+    dpi: int = 200
     rows: dict[str, list[dict]] = field(default_factory=lambda: defaultdict(list))
     primary: dict[str, tuple[pd.DataFrame, OneWayResult]] = field(default_factory=dict)
+
+    @property
+    def shown(self) -> str:
+        """The format the report links (PNG when written: browsers show it everywhere)."""
+        return "png" if "png" in self.formats else self.formats[0]
 
     def add(self, table: str, row: dict) -> None:
         """Append one row to a result table."""
@@ -318,9 +332,10 @@ def _metric_figures(task: str, metric: str, sub: pd.DataFrame, factors: Sequence
     models = [m for m in ctx.models if m in set(sub["model"])]
     by_model = {m: grp[metric].to_numpy(float) for m, grp in sub.groupby("model")}
     name = f"{_slug(task)}__{_slug(metric)}"
-    rel = f"figures/{name}__all.png"
+    rel = f"figures/{name}__all.{ctx.shown}"
     plots.plot_overall([by_model[m] for m in models], models, ctx.colors,
-                       f"{task}: {metric} by model (n = {len(sub)})", metric, ctx.out_dir / rel)
+                       f"{task}: {metric} by model (n = {len(sub)})", metric, ctx.out_dir / rel,
+                       ctx.formats, ctx.dpi)
     caption = (f"{task}, {metric} by model: {len(sub)} trials "
                f"({_counts_text(sub['model'].to_numpy(str), models)}). Left out: {left}.")
     ctx.add("figures", {"task": task, "metric": metric, "factor": "", "path": rel,
@@ -341,10 +356,10 @@ def _factor_figure(task: str, metric: str, sub: pd.DataFrame, factor: str,
         groups = {m: g[metric].to_numpy(float) for m, g in cell.groupby("model")}
         panels.append((f"{factor} = {_level_label(level)} (n = {len(cell)})",
                        [groups.get(m, np.zeros(0)) for m in models]))
-    rel = f"figures/{_slug(task)}__{_slug(metric)}__by_{_slug(factor)}.png"
+    rel = f"figures/{_slug(task)}__{_slug(metric)}__by_{_slug(factor)}.{ctx.shown}"
     plots.plot_by_factor(panels, models, ctx.colors,
                          f"{task}: {metric} by model and {factor} (n = {len(part)})", metric,
-                         ctx.out_dir / rel)
+                         ctx.out_dir / rel, ctx.formats, ctx.dpi)
     extra = len(sub) - len(part)
     more = f"; {extra} trials without a value of {factor}" if extra else ""
     caption = (f"{task}, {metric} by model, one panel per level of {factor}: {len(part)} trials. "
@@ -526,7 +541,8 @@ def _trials_block(ctx: _Context) -> list[Block]:
 
 def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
                   reference: PathLike | None = None, metrics: Sequence[str] | None = None,
-                  provenance: Provenance | None = None) -> dict[str, pd.DataFrame]:
+                  provenance: Provenance | None = None, formats: str | Sequence[str] = "png",
+                  dpi: int = plots.PRINT_DPI) -> dict[str, pd.DataFrame]:
     """Analyse a results table and write the report folder.
 
     Parameters
@@ -550,6 +566,10 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         Where the results come from (:func:`swarmcomm.analysis.provenance.from_database`);
         written to ``provenance/`` and stated in the header. Default: this analysis's
         versions only.
+    formats : str or sequence of str
+        Figure formats, ``"png,pdf,svg"`` or a list; the report links the PNG (else the first).
+    dpi : int
+        Resolution of raster figures, dots per inch (default 200).
 
     Returns
     -------
@@ -564,6 +584,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         results table without the required columns.
     """
     check_options(n_top, alpha)
+    formats = figure_formats(formats)
+    dpi = check_dpi(dpi)
     metric_list = list(default_metrics() if metrics is None else
                        [metrics] if isinstance(metrics, str) else metrics)
     ref = load_reference(reference) if reference is not None else None
@@ -582,7 +604,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
                        metrics=[m for m in metric_list if m not in META_COLUMNS],
                        excluded=sorted(set(metric_list) | set(metric_catalog())),
                        reference=ref,
-                       models=models, colors=plots.model_colors(models))
+                       models=models, colors=plots.model_colors(models),
+                       formats=formats, dpi=dpi)
         tasks = ordered_tasks(frame["task"].unique().tolist())
         body: list[Block] = []
         for task in tasks:
@@ -597,8 +620,9 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
 
 
 def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
-            reference: PathLike | None = None,
-            metrics: Sequence[str] | None = None) -> dict[str, pd.DataFrame]:
+            reference: PathLike | None = None, metrics: Sequence[str] | None = None,
+            formats: str | Sequence[str] = "png",
+            dpi: int = plots.PRINT_DPI) -> dict[str, pd.DataFrame]:
     """Analyse a campaign's results database into a report folder.
 
     Reads the database with :func:`swarmcomm.campaign.store.load_results` and calls
@@ -608,7 +632,7 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     ----------
     db_path : str or os.PathLike
         The campaign's SQLite results database.
-    out_dir, n_top, alpha, reference, metrics
+    out_dir, n_top, alpha, reference, metrics, formats, dpi
         As in :func:`analyze_frame`.
 
     Returns
@@ -622,6 +646,8 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
         A missing or invalid database, or any error of :func:`analyze_frame`.
     """
     check_options(n_top, alpha)
+    figure_formats(formats)
+    check_dpi(dpi)
     path = Path(db_path)
     if not path.is_file():
         raise ConfigError(f"results database not found: {path}", "results")
@@ -631,4 +657,5 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
 
     frame = load_results(path)
     return analyze_frame(frame, out_dir, n_top=n_top, alpha=alpha, reference=reference,
-                         metrics=metrics, provenance=from_database(path))
+                         metrics=metrics, provenance=from_database(path), formats=formats,
+                         dpi=dpi)

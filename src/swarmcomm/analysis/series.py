@@ -40,8 +40,10 @@ def summarise_series(long: pd.DataFrame, n_top: int = 7) -> pd.DataFrame:
 
 
 def plot_series(long: pd.DataFrame, path: str | os.PathLike, *,
-                series: Sequence[str] = DEFAULT_SERIES, n_top: int = 7, dpi: int = 150) -> Path:
-    """Draw :func:`summarise_series` of ``long`` to ``path`` (PNG, PDF or SVG by suffix)."""
+                series: Sequence[str] = DEFAULT_SERIES, n_top: int = 7, dpi: int = 150,
+                formats: Sequence[str] | None = None) -> Path:
+    """Draw :func:`summarise_series` of ``long`` to ``path`` (PNG, PDF or SVG by suffix, or
+    once per format of ``formats`` with the suffix replaced)."""
     if long.empty:
         raise ConfigError("the database holds no per-iteration series: run the campaign with "
                           "`series: true` in its file", field="db")
@@ -79,8 +81,11 @@ def plot_series(long: pd.DataFrame, path: str | os.PathLike, *,
         fig.legend(handles, labels, loc="outside lower center", ncols=len(handles), fontsize=8,
                    title="mean over trials; band: 25th-75th percentile", title_fontsize=8)
     out = Path(path)
-    if out.suffix.lower() not in (".png", ".pdf", ".svg"):
-        raise ConfigError(f"cannot draw to {out.name!r}: use .png, .pdf or .svg", field="out")
-    with atomic_file(out) as tmp:
-        fig.savefig(tmp, dpi=dpi)
-    return out
+    suffixes = [f".{f}" for f in formats] if formats else [out.suffix.lower()]
+    if any(x not in (".png", ".pdf", ".svg") for x in suffixes):
+        raise ConfigError(f"cannot draw to {out.name!r} as {', '.join(suffixes)}: use png, "
+                          "pdf or svg", field="out")
+    for suffix in suffixes:
+        with atomic_file(out.with_suffix(suffix)) as tmp:
+            fig.savefig(tmp, dpi=dpi)
+    return out.with_suffix(suffixes[0])
