@@ -271,3 +271,21 @@ def test_figures_in_every_requested_format_at_the_requested_resolution(tmp_path)
     with pytest.raises(ConfigError, match="dpi"):
         analyze(db, tmp_path / "bad", dpi=5)
     assert not (tmp_path / "bad").exists()
+
+
+def test_p_values_alignment_and_tests_that_cannot_run(tmp_path):
+    from pathlib import Path
+
+    from swarmcomm.analysis import analyze
+
+    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+    analyze(db, tmp_path / "rep", metrics=["NCC", "DEG"])
+    md = (tmp_path / "rep" / "report.md").read_text()
+    html = (tmp_path / "rep" / "report.html").read_text()
+    assert "p < 0.001" in md and "e-0" not in md.split("p < 0.001")[0][-20:]
+    assert "|:---|---:|" in md  # text columns left, numbers right
+    assert "<td class='n'>" in html and "<td>metric</td>" in html
+    assert "style='width:" in html  # figures shown at their size in inches
+    # golden has a single n_top level (5): the n_top test cannot run, so no paragraph on it
+    assert "Means by n_top" not in md
+    assert "single n_top level" in (tmp_path / "rep" / "tables" / "n_top.csv").read_text()

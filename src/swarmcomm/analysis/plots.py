@@ -177,12 +177,14 @@ def _limits(samples: Sequence[np.ndarray]) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def _save(fig: Figure, path: Path, formats: Sequence[str], dpi: int) -> None:
-    """Write ``path`` in every format (its suffix replaced), at ``dpi`` for rasters."""
+def _save(fig: Figure, path: Path, formats: Sequence[str], dpi: int) -> float:
+    """Write ``path`` in every format (its suffix replaced), at ``dpi`` for rasters; returns
+    the figure's width in inches (what a page should show it at, whatever the dpi)."""
     FigureCanvasAgg(fig)
     path.parent.mkdir(parents=True, exist_ok=True)
     for fmt in formats:
         fig.savefig(path.with_suffix(f".{fmt}"), dpi=dpi)
+    return float(fig.get_size_inches()[0])
 
 
 def _panel_width(models: Sequence[str]) -> float:
@@ -192,7 +194,7 @@ def _panel_width(models: Sequence[str]) -> float:
 
 def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: dict[str, str],
                  title: str, ylabel: str, path: Path, formats: Sequence[str] = ("png",),
-                 dpi: int = PRINT_DPI) -> None:
+                 dpi: int = PRINT_DPI) -> float:
     """Write one box plot of a metric by model.
 
     Parameters
@@ -211,6 +213,11 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
         ``png``, ``pdf``, ``svg``.
     dpi : int
         Resolution of raster formats, dots per inch.
+
+    Returns
+    -------
+    float
+        The figure's width, inches.
     """
     ax_w = _panel_width(models) + 0.4
     width, height = _LEFT + ax_w + _RIGHT, _TOP + _PANEL_H + 0.3 + _BOTTOM
@@ -220,12 +227,12 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
     draw_boxes(ax, [("", samples)], models, [colors[m] for m in models], _limits(samples), 0.0)
     ax.set_ylabel(ylabel, fontsize=8)
     ax.set_title(title, fontsize=8, y=1.0)
-    _save(fig, path, formats, dpi)
+    return _save(fig, path, formats, dpi)
 
 
 def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: Sequence[str],
                    colors: dict[str, str], title: str, ylabel: str, path: Path,
-                   formats: Sequence[str] = ("png",), dpi: int = PRINT_DPI) -> None:
+                   formats: Sequence[str] = ("png",), dpi: int = PRINT_DPI) -> float:
     """Write box plots of a metric by model, one panel per level of a factor.
 
     Up to four panels per row; every panel shares the y axis.
@@ -260,4 +267,4 @@ def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: S
         draw_boxes(ax, row, models, face, ylim, gap)
         ax.set_ylabel(ylabel, fontsize=8)
     fig.suptitle(title, fontsize=8.5, y=1 - 0.06 / height, va="top")
-    _save(fig, path, formats, dpi)
+    return _save(fig, path, formats, dpi)

@@ -135,10 +135,11 @@ def _fmt(x: object, digits: int = 4) -> str:
 
 
 def _fmt_p(p: float) -> str:
-    """Format a p-value (two significant digits, 'NaN' when undefined)."""
+    """Format a p-value: two significant digits, '< 0.001' below that (APA style), 'NaN' when
+    undefined. The tables under tables/ keep the exact values."""
     if p is None or not math.isfinite(p):
         return "NaN"
-    return "< 1e-16" if p < 1e-16 else f"{p:.2g}"
+    return "< 0.001" if p < 0.001 else f"{p:.2g}"
 
 
 def _level_label(value: object) -> str:
@@ -171,9 +172,15 @@ def _counts_text(groups: np.ndarray, models: Sequence[str]) -> str:
     return ", ".join(f"{m} {by[m]}" for m in models if m in by)
 
 
+def _is_p_value(column: str) -> bool:
+    return column == "p" or column.startswith("p_") or column.endswith("_p")
+
+
 def _table(frame: pd.DataFrame, columns: dict[str, str]) -> Block:
-    """A table block: the chosen columns of ``frame``, renamed and formatted."""
-    out = pd.DataFrame({label: [_fmt(v) for v in frame[col]] for col, label in columns.items()})
+    """A table block: the chosen columns of ``frame``, renamed and formatted (p-values as in
+    the text: '< 0.001' below that)."""
+    out = pd.DataFrame({label: [_fmt_p(v) if _is_p_value(col) else _fmt(v)
+                                for v in frame[col]] for col, label in columns.items()})
     return Table(out)
 
 
@@ -322,6 +329,8 @@ def _n_top_test(task: str, metric: str, done: pd.DataFrame, ctx: _Context) -> li
                       "p": aov.p, "eta_sq": aov.eta_sq,
                       "significant": _significant(aov.p, ctx.alpha), "means": means_text,
                       "note": note})
+    if aov.k < 2:  # recorded in tables/n_top.csv with its note; nothing to say in the text
+        return []
     text = _anova_text(aov, ctx.alpha, f"n_top ({level_text}) among {aov.n} topological trials")
     return [Para(f"{text} Means by n_top: {means_text}.")]
 
@@ -333,14 +342,14 @@ def _metric_figures(task: str, metric: str, sub: pd.DataFrame, factors: Sequence
     by_model = {m: grp[metric].to_numpy(float) for m, grp in sub.groupby("model")}
     name = f"{_slug(task)}__{_slug(metric)}"
     rel = f"figures/{name}__all.{ctx.shown}"
-    plots.plot_overall([by_model[m] for m in models], models, ctx.colors,
+    width = plots.plot_overall([by_model[m] for m in models], models, ctx.colors,
                        f"{task}: {metric} by model (n = {len(sub)})", metric, ctx.out_dir / rel,
                        ctx.formats, ctx.dpi)
     caption = (f"{task}, {metric} by model: {len(sub)} trials "
                f"({_counts_text(sub['model'].to_numpy(str), models)}). Left out: {left}.")
     ctx.add("figures", {"task": task, "metric": metric, "factor": "", "path": rel,
                         "n": len(sub), "left_out": left})
-    blocks: list[Block] = [Figure(rel, caption, f"{task} {metric} by model")]
+    blocks: list[Block] = [Figure(rel, caption, f"{task} {metric} by model", width)]
     for f in factors:
         blocks.append(_factor_figure(task, metric, sub, f, models, left, ctx))
     return blocks
@@ -357,7 +366,7 @@ def _factor_figure(task: str, metric: str, sub: pd.DataFrame, factor: str,
         panels.append((f"{factor} = {_level_label(level)} (n = {len(cell)})",
                        [groups.get(m, np.zeros(0)) for m in models]))
     rel = f"figures/{_slug(task)}__{_slug(metric)}__by_{_slug(factor)}.{ctx.shown}"
-    plots.plot_by_factor(panels, models, ctx.colors,
+    width = plots.plot_by_factor(panels, models, ctx.colors,
                          f"{task}: {metric} by model and {factor} (n = {len(part)})", metric,
                          ctx.out_dir / rel, ctx.formats, ctx.dpi)
     extra = len(sub) - len(part)
@@ -366,7 +375,7 @@ def _factor_figure(task: str, metric: str, sub: pd.DataFrame, factor: str,
                f"Left out: {left}{more}.")
     ctx.add("figures", {"task": task, "metric": metric, "factor": factor, "path": rel,
                         "n": len(part), "left_out": left + more})
-    return Figure(rel, caption, f"{task} {metric} by model and {factor}")
+    return Figure(rel, caption, f"{task} {metric} by model and {factor}", width)
 
 
 def _analyse_metric(task: str, metric: str, comp: pd.DataFrame, done: pd.DataFrame,

@@ -7,6 +7,7 @@ A report is a list of blocks (:class:`Heading`, :class:`Para`, :class:`Table`,
 from __future__ import annotations
 
 import html
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +47,7 @@ class Figure:
     path: str
     caption: str
     alt: str
+    width_in: float | None = None  # shown at this width (inches), whatever its dpi
 
 
 Block = Heading | Para | Table | Figure
@@ -64,8 +66,9 @@ def render_markdown(blocks: Sequence[Block]) -> str:
             out.append(block.text)
         elif isinstance(block, Table):
             t = block.frame
+            numeric = _numeric_columns(t)
             lines = ["| " + " | ".join(_md_cell(c) for c in t.columns) + " |",
-                     "|" + "|".join("---" for _ in t.columns) + "|"]
+                     "|" + "|".join("---:" if n else ":---" for n in numeric) + "|"]
             lines += ["| " + " | ".join(_md_cell(v) for v in r) + " |"
                       for r in t.itertuples(index=False)]
             out.append("\n".join(lines))
@@ -74,9 +77,22 @@ def render_markdown(blocks: Sequence[Block]) -> str:
     return "\n\n".join(out) + "\n"
 
 
+_NUMBER = re.compile(r"^\s*(?:[<>]\s*)?[-+]?(?:\d[\d,]*\.?\d*|\.\d+)(?:e[-+]?\d+)?\s*%?\s*$|"
+                     r"^\s*(?:NaN|inf|-inf)\s*$", re.IGNORECASE)
+
+
+def _numeric_columns(frame) -> list[bool]:
+    """Per column, whether every cell reads as a number (right-aligned; text is left)."""
+    out = []
+    for col in frame.columns:
+        cells = [str(v) for v in frame[col] if str(v).strip() not in ("", "-")]
+        out.append(bool(cells) and all(_NUMBER.match(c) for c in cells))
+    return out
+
+
 _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;font-size:14px}"
         "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;"
-        "padding:2px 6px;text-align:right}th{background:#f2f2f2}"
+        "padding:2px 6px;text-align:left}td.n{text-align:right}th{background:#f2f2f2}"
         "figure{display:inline-block;margin:0.5em}figcaption{font-size:12px;color:#444;"
         "max-width:640px}")
 
@@ -93,12 +109,17 @@ def render_html(blocks: Sequence[Block], title: str) -> str:
             out.append(f"<p>{esc(block.text)}</p>")
         elif isinstance(block, Table):
             t = block.frame
+            numeric = _numeric_columns(t)
             head = "".join(f"<th>{esc(str(c))}</th>" for c in t.columns)
-            body = "".join("<tr>" + "".join(f"<td>{esc(str(v))}</td>" for v in r) + "</tr>"
-                           for r in t.itertuples(index=False))
+            body = "".join("<tr>" + "".join(
+                f"<td class='n'>{esc(str(v))}</td>" if n else f"<td>{esc(str(v))}</td>"
+                for v, n in zip(r, numeric, strict=True)) + "</tr>"
+                for r in t.itertuples(index=False))
             out.append(f"<table><tr>{head}</tr>{body}</table>")
         elif isinstance(block, Figure):
-            out.append(f"<figure><img src='{esc(block.path)}' alt='{esc(block.alt)}'>"
+            size = (f" style='width:{round(96 * block.width_in)}px'"  # CSS: 96 px per inch
+                    if block.width_in else "")
+            out.append(f"<figure><img src='{esc(block.path)}' alt='{esc(block.alt)}'{size}>"
                        f"<figcaption>{esc(block.caption)}</figcaption></figure>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
