@@ -289,3 +289,27 @@ def test_p_values_alignment_and_tests_that_cannot_run(tmp_path):
     # golden has a single n_top level (5): the n_top test cannot run, so no paragraph on it
     assert "Means by n_top" not in md
     assert "single n_top level" in (tmp_path / "rep" / "tables" / "n_top.csv").read_text()
+
+
+def test_contents_anchors_links_and_a_self_contained_page(tmp_path):
+    import re
+    from pathlib import Path
+
+    from swarmcomm.analysis import analyze
+
+    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+    analyze(db, tmp_path / "rep", self_contained=True, metrics=["NCC", "PF", "PR", "D", "SSTK"])
+    html = (tmp_path / "rep" / "report.html").read_text()
+    md = (tmp_path / "rep" / "report.md").read_text()
+    ids = re.findall(r"id='([^']+)'", html)
+    assert len(ids) == len(set(ids)) and "task-targets" in ids and "targets-pf" in ids
+    hrefs = re.findall(r"href='#([^']+)'", html)
+    assert hrefs and set(hrefs) <= set(ids)  # every link of the page resolves
+    md_ids = set(re.findall(r'<a id="([^"]+)"></a>', md))
+    assert set(re.findall(r"\]\(#([^)]+)\)", md)) <= md_ids
+    # the recommendation rows link to their task's section and primary metric's section
+    assert "<td><a href='#task-follow'>follow</a></td>" in html
+    assert "[follow](#task-follow) | [SSTK](#follow-sstk)" in md
+    # self-contained: no reference to another file
+    assert not re.findall(r"(?:src|href)='(?!data:|#)", html)
+    assert html.count("src='data:image/png;base64,") == md.count("](figures/")

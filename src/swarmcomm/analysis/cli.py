@@ -61,6 +61,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     parser.add_argument("--metrics", type=_metric_list, default=None, metavar="M1,M2",
                         help="metrics to analyse (default: every recorded metric)")
     add_figure_options(parser)
+    parser.add_argument("--self-contained", action="store_true", dest="self_contained",
+                        help="embed the figures in report.html, so that it stands alone")
     parser.set_defaults(func=run_analyze, handler=run_analyze)
     return parser
 
@@ -97,7 +99,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         raise ConfigError(f"--alpha must lie strictly between 0 and 1, got {args.alpha}", "alpha")
     tables = analyze(db_of(args), args.out, n_top=args.n_top, alpha=args.alpha,
                      reference=args.reference, metrics=args.metrics, formats=args.format,
-                     dpi=args.dpi)
+                     dpi=args.dpi, self_contained=args.self_contained)
     n_fig = len(tables["figures"])
     n_rec = len(tables["recommendation"])
     print(f"report written to {args.out / 'report.md'} (and report.html): "

@@ -71,10 +71,12 @@ from swarmcomm.analysis.stats import (
 )
 from swarmcomm.analysis.write import (
     Block,
+    Contents,
     Figure,
     Heading,
     Para,
     Table,
+    anchor,
     render_html,
     render_markdown,
     write_report,
@@ -497,11 +499,15 @@ def _recommendations(tasks: Sequence[str], ctx: _Context) -> list[Block]:
              "term. The LSD p-value is given even when the omnibus F test is not significant; "
              "the note flags it.")]
     if not rec.empty:
-        blocks.append(_table(rec, {"task": "task", "metric": "metric", "best": "best",
-                                   "best_mean": "best mean",
-                                   "runner_up": "runner-up", "runner_up_mean": "runner-up mean", "diff": "difference",
-                                   "p": "LSD p", "significant": "significant",
-                                   "note": "note"}))
+        table = _table(rec, {"task": "task", "metric": "metric", "best": "best",
+                             "best_mean": "best mean", "runner_up": "runner-up",
+                             "runner_up_mean": "runner-up mean", "diff": "difference",
+                             "p": "LSD p", "significant": "significant", "note": "note"})
+        # Each row links to its task's section and to the section of its primary metric.
+        blocks.append(Table(table.frame, links={
+            "task": [anchor(f"Task: {t}") for t in rec["task"]],
+            "metric": [anchor(f"{t}: {m}") for t, m in zip(rec["task"], rec["metric"],
+                                                           strict=True)]}))
     if skipped:
         blocks.append(Para(f"Not ranked (no primary metric): {', '.join(skipped)}."))
     return blocks
@@ -551,7 +557,8 @@ def _trials_block(ctx: _Context) -> list[Block]:
 def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
                   reference: PathLike | None = None, metrics: Sequence[str] | None = None,
                   provenance: Provenance | None = None, formats: str | Sequence[str] = "png",
-                  dpi: int = plots.PRINT_DPI) -> dict[str, pd.DataFrame]:
+                  dpi: int = plots.PRINT_DPI,
+                  self_contained: bool = False) -> dict[str, pd.DataFrame]:
     """Analyse a results table and write the report folder.
 
     Parameters
@@ -579,6 +586,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         Figure formats, ``"png,pdf,svg"`` or a list; the report links the PNG (else the first).
     dpi : int
         Resolution of raster figures, dots per inch (default 200).
+    self_contained : bool
+        Embed the figures in report.html (data URIs), so that the page stands alone.
 
     Returns
     -------
@@ -620,18 +629,18 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         for task in tasks:
             body += _analyse_task(frame[frame["task"] == task], task, ctx)
         prov = provenance if provenance is not None else Provenance()
-        head = (_header(frame, ctx, reference, prov) + _trials_block(ctx)
+        head = (_header(frame, ctx, reference, prov) + [Contents()] + _trials_block(ctx)
                 + _recommendations(tasks, ctx))
         tables = ctx.tables()
-        write_report(ctx.out_dir, head + body, tables)
+        write_report(ctx.out_dir, head + body, tables, self_contained)
         write_provenance(ctx.out_dir, prov)
     return tables
 
 
 def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
             reference: PathLike | None = None, metrics: Sequence[str] | None = None,
-            formats: str | Sequence[str] = "png",
-            dpi: int = plots.PRINT_DPI) -> dict[str, pd.DataFrame]:
+            formats: str | Sequence[str] = "png", dpi: int = plots.PRINT_DPI,
+            self_contained: bool = False) -> dict[str, pd.DataFrame]:
     """Analyse a campaign's results database into a report folder.
 
     Reads the database with :func:`swarmcomm.campaign.store.load_results` and calls
@@ -641,7 +650,7 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     ----------
     db_path : str or os.PathLike
         The campaign's SQLite results database.
-    out_dir, n_top, alpha, reference, metrics, formats, dpi
+    out_dir, n_top, alpha, reference, metrics, formats, dpi, self_contained
         As in :func:`analyze_frame`.
 
     Returns
@@ -667,4 +676,4 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     frame = load_results(path)
     return analyze_frame(frame, out_dir, n_top=n_top, alpha=alpha, reference=reference,
                          metrics=metrics, provenance=from_database(path), formats=formats,
-                         dpi=dpi)
+                         dpi=dpi, self_contained=self_contained)
