@@ -313,3 +313,37 @@ def test_contents_anchors_links_and_a_self_contained_page(tmp_path):
     # self-contained: no reference to another file
     assert not re.findall(r"(?:src|href)='(?!data:|#)", html)
     assert html.count("src='data:image/png;base64,") == md.count("](figures/")
+
+
+def test_box_plots_draw_every_trial_and_the_mean(tmp_path):
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from swarmcomm.analysis import plots
+
+    fig = Figure()
+    ax = fig.add_subplot()
+    samples = [np.arange(10.0), np.arange(1000.0), np.zeros(0)]
+    plots.draw_boxes(ax, [("", samples)], ["a", "b", "c"], ["r", "g", "b"], (0, 1000), 0.0)
+    dots, means = ax.lines[0], ax.lines[1]
+    assert len(dots.get_xdata()) == 10 + plots.MAX_POINTS  # thinned past MAX_POINTS
+    assert list(means.get_ydata()) == [4.5, 499.5]  # one diamond per non-empty box
+    again = Figure().add_subplot()
+    plots.draw_boxes(again, [("", samples)], ["a", "b", "c"], ["r", "g", "b"], (0, 1000), 0.0)
+    assert np.array_equal(again.lines[0].get_xdata(), dots.get_xdata())  # seeded jitter
+
+
+def test_glossary_and_axis_units(tmp_path):
+    from pathlib import Path
+
+    from swarmcomm.analysis import analyze
+
+    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
+    analyze(db, tmp_path / "rep", metrics=["PR", "D"])
+    md = (tmp_path / "rep" / "report.md").read_text()
+    glossary = md.split("## Glossary of metrics")[1]
+    assert "| PR | percent of agents within the reach radius" in glossary
+    assert "| % | higher |" in glossary
+    from swarmcomm.analysis.report import _axis_label
+
+    assert _axis_label("D") == "D (%)" and _axis_label("NCC") == "NCC (components)"

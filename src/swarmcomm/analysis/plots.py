@@ -23,6 +23,9 @@ __all__ = ["DPI", "model_colors", "box_stats", "draw_boxes", "plot_overall", "pl
 
 #: Resolution of the PNG figures (small figures, readable at 100 %).
 DPI: int = 90
+#: Most trials drawn as dots over one box (beyond, an even thinning).
+MAX_POINTS = 300
+
 #: Default resolution of the written figures (print quality), dots per inch.
 PRINT_DPI: int = 200
 
@@ -82,15 +85,13 @@ def _box_artists(data: Sequence[np.ndarray], offset: float, colors: Sequence[str
         if x.size == 0:
             continue
         pos = offset + i
-        q1, med, q3, low, high, out = box_stats(x)
+        q1, med, q3, low, high, _ = box_stats(x)  # every trial is drawn as a dot anyway
         art["polys"].append([(pos - half, q1), (pos + half, q1), (pos + half, q3),
                              (pos - half, q3)])
         art["faces"].append(color)
         art["meds"].append([(pos - half, med), (pos + half, med)])
         art["lines"] += [[(pos, q1), (pos, low)], [(pos, q3), (pos, high)],
                          [(pos - cap, low), (pos + cap, low)], [(pos - cap, high), (pos + cap, high)]]
-        art["fx"] += [pos] * out.size
-        art["fy"] += out.tolist()
 
 
 def _tick_labels(ax: Axes, xs: Sequence[float], labels: Sequence[str], y: float) -> None:
@@ -112,8 +113,11 @@ def draw_boxes(ax: Axes, panels: Sequence[tuple[str, Sequence[np.ndarray]]],
     """Draw a row of framed panels of boxes in one axes, sharing the y axis.
 
     Each panel holds one box per sample at x = offset + 1, 2, ... (an empty sample leaves
-    a gap) inside its own frame; the panels are ``gap`` x-units apart. One axes per row
-    keeps a figure cheap to draw (ticks and axes dominate matplotlib's cost).
+    a gap) inside its own frame; the panels are ``gap`` x-units apart. The trials are drawn
+    over their box as jittered dots (at most :data:`MAX_POINTS` per box, an even thinning
+    beyond), and the mean as a white diamond. The jitter is seeded: the same data give the
+    same picture. One axes per row keeps a figure cheap to draw (ticks and axes dominate
+    matplotlib's cost).
 
     Parameters
     ----------
@@ -132,13 +136,29 @@ def draw_boxes(ax: Axes, panels: Sequence[tuple[str, Sequence[np.ndarray]]],
     """
     k = len(labels)
     step = k + 0.2 + gap
-    art: dict[str, list] = {"polys": [], "faces": [], "lines": [], "meds": [], "fx": [], "fy": []}
+    art: dict[str, list] = {"polys": [], "faces": [], "lines": [], "meds": []}
     lo, hi = ylim
     ticks = [t for t in MaxNLocator(nbins=4).tick_values(lo, hi) if lo <= t <= hi]
     frames, grid, xticks = [], [], []
+    rng = np.random.default_rng(0)
+    px: list[np.ndarray] = []
+    py: list[np.ndarray] = []
+    mx: list[float] = []
+    my: list[float] = []
     for j, (title, samples) in enumerate(panels):
         offset = j * step
         _box_artists(samples, offset, colors, art)
+        for i, sample in enumerate(samples, start=1):
+            values = np.asarray(sample, float)
+            values = values[np.isfinite(values)]
+            if not values.size:
+                continue
+            mx.append(offset + i)
+            my.append(float(values.mean()))
+            if values.size > MAX_POINTS:
+                values = values[np.linspace(0, values.size - 1, MAX_POINTS).astype(int)]
+            px.append(offset + i + rng.uniform(-0.2, 0.2, values.size))
+            py.append(values)
         left, right = offset + 0.4, offset + k + 0.6
         frames.append([(left, lo), (right, lo), (right, hi), (left, hi)])
         grid += [[(left, t), (right, t)] for t in ticks]
@@ -153,9 +173,12 @@ def draw_boxes(ax: Axes, panels: Sequence[tuple[str, Sequence[np.ndarray]]],
     ax.add_collection(LineCollection(art["meds"], colors="black", linewidths=1.4, zorder=3))
     ax.add_collection(PolyCollection(frames, facecolors="none", edgecolors="black",
                                      linewidths=0.8, zorder=4, clip_on=False))
-    if art["fx"]:
-        ax.plot(art["fx"], art["fy"], linestyle="none", marker="o", markersize=2.0,
-                color="0.35", zorder=3)
+    if px:
+        ax.plot(np.concatenate(px), np.concatenate(py), linestyle="none", marker="o",
+                markersize=2.4, color="0.05", alpha=0.6, zorder=3.5, markeredgewidth=0)
+    if mx:
+        ax.plot(mx, my, linestyle="none", marker="D", markersize=3.2, markerfacecolor="white",
+                markeredgecolor="black", markeredgewidth=0.7, zorder=5)
     ax.set_xlim(0.4, (len(panels) - 1) * step + k + 0.6)
     ax.set_ylim(lo, hi)
     ax.set_xticks([])

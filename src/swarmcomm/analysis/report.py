@@ -174,6 +174,29 @@ def _counts_text(groups: np.ndarray, models: Sequence[str]) -> str:
     return ", ".join(f"{m} {by[m]}" for m in models if m in by)
 
 
+def _axis_label(metric: str) -> str:
+    """``PR (%)``: the metric and its declared unit (its definition is in the glossary)."""
+    m = metric_catalog().get(metric)
+    return f"{metric} ({m.unit})" if m is not None and m.unit else metric
+
+
+def _glossary(metrics: Sequence[str]) -> list[Block]:
+    """Every analysed metric: its definition, unit and the direction that is better."""
+    catalog = metric_catalog()
+    rows = []
+    for name in metrics:
+        m = catalog.get(name)
+        if m is None:
+            continue
+        better = {True: "higher", False: "lower", None: "-"}[m.higher_is_better]
+        rows.append({"metric": name, "definition": m.definition, "unit": m.unit or "-",
+                     "better": better})
+    if not rows:
+        return []
+    return [Heading(2, "Glossary of metrics"),
+            Table(pd.DataFrame(rows, columns=["metric", "definition", "unit", "better"]))]
+
+
 def _is_p_value(column: str) -> bool:
     return column == "p" or column.startswith("p_") or column.endswith("_p")
 
@@ -345,7 +368,8 @@ def _metric_figures(task: str, metric: str, sub: pd.DataFrame, factors: Sequence
     name = f"{_slug(task)}__{_slug(metric)}"
     rel = f"figures/{name}__all.{ctx.shown}"
     width = plots.plot_overall([by_model[m] for m in models], models, ctx.colors,
-                       f"{task}: {metric} by model (n = {len(sub)})", metric, ctx.out_dir / rel,
+                       f"{task}: {metric} by model (n = {len(sub)})", _axis_label(metric),
+                       ctx.out_dir / rel,
                        ctx.formats, ctx.dpi)
     caption = (f"{task}, {metric} by model: {len(sub)} trials "
                f"({_counts_text(sub['model'].to_numpy(str), models)}). Left out: {left}.")
@@ -369,7 +393,8 @@ def _factor_figure(task: str, metric: str, sub: pd.DataFrame, factor: str,
                        [groups.get(m, np.zeros(0)) for m in models]))
     rel = f"figures/{_slug(task)}__{_slug(metric)}__by_{_slug(factor)}.{ctx.shown}"
     width = plots.plot_by_factor(panels, models, ctx.colors,
-                         f"{task}: {metric} by model and {factor} (n = {len(part)})", metric,
+                         f"{task}: {metric} by model and {factor} (n = {len(part)})",
+                         _axis_label(metric),
                          ctx.out_dir / rel, ctx.formats, ctx.dpi)
     extra = len(sub) - len(part)
     more = f"; {extra} trials without a value of {factor}" if extra else ""
@@ -523,7 +548,8 @@ def _header(frame: pd.DataFrame, ctx: _Context, reference: PathLike | None,
     text = (f"{len(frame)} trials, {done} finished and analysed, {len(frame) - done} left out "
             f"(not finished). Settings: n_top = {ctx.n_top} for the topological model in model "
             f"comparisons, alpha = {_fmt(ctx.alpha)}{ref}. Figures are box plots (box: "
-            "quartiles, line: median, whiskers: 1.5 IQR, dots: outliers); each caption gives "
+            "quartiles, line: median, whiskers: 1.5 IQR, dots: the trials, jittered, diamond: "
+            "mean); each caption gives "
             "the trials it rests on. Tables are in tables/*.csv.")
     blocks: list[Block] = [Heading(1, "swarmcomm analysis report")]
     blocks += [Para(line) for line in provenance_lines(prov)]
@@ -631,6 +657,7 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         prov = provenance if provenance is not None else Provenance()
         head = (_header(frame, ctx, reference, prov) + [Contents()] + _trials_block(ctx)
                 + _recommendations(tasks, ctx))
+        body += _glossary([m for m in ctx.metrics if m in frame.columns])
         tables = ctx.tables()
         write_report(ctx.out_dir, head + body, tables, self_contained)
         write_provenance(ctx.out_dir, prov)
