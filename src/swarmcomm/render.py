@@ -1,6 +1,6 @@
 """Rendering trials: PNG snapshots, GIF / MP4 animations and the figure of tasks.
 
-One concern in about 570 lines: drawing; what a task draws is declared by the task
+One concern in about 585 lines: drawing; what a task draws is declared by the task
 (:mod:`swarmcomm.glyphs`).
 
 Everything draws on a :class:`matplotlib.figure.Figure` with its own Agg canvas (never pyplot),

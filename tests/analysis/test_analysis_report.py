@@ -344,6 +344,6 @@ def test_glossary_and_axis_units(tmp_path):
     glossary = md.split("## Glossary of metrics")[1]
     assert "| PR | percent of agents within the reach radius" in glossary
     assert "| % | higher |" in glossary
-    from swarmcomm.analysis.report import _axis_label
+    from swarmcomm.analysis.format import axis_label
 
-    assert _axis_label("D") == "D (%)" and _axis_label("NCC") == "NCC (components)"
+    assert axis_label("D") == "D (%)" and axis_label("NCC") == "NCC (components)"

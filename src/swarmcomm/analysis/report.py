@@ -30,7 +30,6 @@ Examples
 from __future__ import annotations
 
 import math
-import re
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -40,6 +39,15 @@ import numpy as np
 import pandas as pd
 
 from swarmcomm.analysis import plots
+from swarmcomm.analysis.format import axis_label as _axis_label
+from swarmcomm.analysis.format import counts_text as _counts_text
+from swarmcomm.analysis.format import fmt as _fmt
+from swarmcomm.analysis.format import fmt_p as _fmt_p
+from swarmcomm.analysis.format import glossary as _glossary
+from swarmcomm.analysis.format import level_label as _level_label
+from swarmcomm.analysis.format import slug as _slug
+from swarmcomm.analysis.format import sorted_levels as _sorted_levels
+from swarmcomm.analysis.format import table as _table
 from swarmcomm.analysis.inputs import (
     PathLike,
     check_dpi,
@@ -112,101 +120,6 @@ TABLE_COLUMNS: dict[str, list[str]] = {
 
 _TOPO = "topological"
 
-
-
-# --------------------------------------------------------------------------- formatting
-
-
-def _fmt(x: object, digits: int = 4) -> str:
-    """Format a number for the report (NaN -> 'NaN', integers without a decimal point)."""
-    if x is None:
-        return "NaN"
-    if isinstance(x, bool | np.bool_):
-        return "yes" if x else "no"
-    if isinstance(x, int | np.integer):
-        return str(int(x))
-    if isinstance(x, float | np.floating):
-        if math.isnan(x):
-            return "NaN"
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        if float(x).is_integer() and abs(x) < 1e9:
-            return str(int(x))
-        return f"{x:.{digits}g}"
-    return str(x)
-
-
-def _fmt_p(p: float) -> str:
-    """Format a p-value: two significant digits, '< 0.001' below that (APA style), 'NaN' when
-    undefined. The tables under tables/ keep the exact values."""
-    if p is None or not math.isfinite(p):
-        return "NaN"
-    return "< 0.001" if p < 0.001 else f"{p:.2g}"
-
-
-def _level_label(value: object) -> str:
-    """Label of a factor level (50.0 -> '50', 0.08 -> '0.08')."""
-    if isinstance(value, float | np.floating) and float(value).is_integer():
-        return str(int(value))
-    if isinstance(value, float | np.floating):
-        return f"{value:g}"
-    return str(value)
-
-
-def _slug(text: str) -> str:
-    """A file-name-safe version of ``text``."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", str(text)).strip("-") or "x"
-
-
-def _sorted_levels(values: pd.Series) -> list[object]:
-    """The distinct non-null values of a column, sorted (numerically when possible)."""
-    levels = values.dropna().unique().tolist()
-    try:
-        return sorted(levels)
-    except TypeError:
-        return sorted(levels, key=str)
-
-
-def _counts_text(groups: np.ndarray, models: Sequence[str]) -> str:
-    """'metric 80, visual 80, ...' for the models present in ``groups``."""
-    names, counts = np.unique(groups, return_counts=True)
-    by = dict(zip(names.tolist(), counts.tolist(), strict=True))
-    return ", ".join(f"{m} {by[m]}" for m in models if m in by)
-
-
-def _axis_label(metric: str) -> str:
-    """``PR (%)``: the metric and its declared unit (its definition is in the glossary)."""
-    m = metric_catalog().get(metric)
-    return f"{metric} ({m.unit})" if m is not None and m.unit else metric
-
-
-def _glossary(metrics: Sequence[str]) -> list[Block]:
-    """Every analysed metric: its definition, unit and the direction that is better."""
-    catalog = metric_catalog()
-    rows = []
-    for name in metrics:
-        m = catalog.get(name)
-        if m is None:
-            continue
-        better = {True: "higher", False: "lower", None: "-"}[m.higher_is_better]
-        rows.append({"metric": name, "definition": m.definition, "unit": m.unit or "-",
-                     "better": better})
-    if not rows:
-        return []
-    return [Heading(2, "Glossary of metrics"),
-            Table(pd.DataFrame(rows, columns=["metric", "definition", "unit", "better"]))]
-
-
-def _is_p_value(column: str) -> bool:
-    return column == "p" or column.startswith("p_") or column.endswith("_p")
-
-
-def _table(frame: pd.DataFrame, columns: dict[str, str]) -> Block:
-    """A table block: the chosen columns of ``frame``, renamed and formatted (p-values as in
-    the text: '< 0.001' below that)."""
-    out = pd.DataFrame({label: [_fmt_p(v) if _is_p_value(col) else _fmt(v)
-                                for v in frame[col]] for col, label in columns.items()})
-    return Table(out)
 
 
 # --------------------------------------------------------------------------- accumulation

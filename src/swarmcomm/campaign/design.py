@@ -1,6 +1,6 @@
 """Campaign design: full-factorial expansion of a campaign file or preset into trials.
 
-One concern in about 560 lines: from a validated structure to the campaign's cells.
+One concern in about 575 lines: from a validated structure to the campaign's cells.
 
 A campaign is a set of tasks, each run at every combination of its factor levels, with every
 communication model level, ``trials`` times. It is written in YAML (read with

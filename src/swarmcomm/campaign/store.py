@@ -1,6 +1,7 @@
 """The results database of a campaign: one SQLite file, written only by the driver.
 
-One concern in about 560 lines: the schema, and writing and reading it (trials, runs, series).
+One concern in about 630 lines: the schema, and writing and reading it (trials, runs, series,
+the integrity and read-only checks), which a split would leave sharing every helper.
 
 Tables
 ------
