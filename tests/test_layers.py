@@ -18,7 +18,7 @@ LAYERS = {
     "simulate": 4, "render": 4, "trajectory": 4,
     "campaign": 5, "testing": 5, "bench": 5,
     "analysis": 6, "analysis.series": 6,
-    "reproduce": 7, "cli": 7, "cli_args": 7, "__main__": 7,
+    "reproduce": 7, "cli": 7, "cli_args": 7, "cli_network": 7, "__main__": 7,
     "campaign.cli": 7, "analysis.cli": 7,
 }
 

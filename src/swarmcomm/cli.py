@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import os
 import sys
 from collections.abc import Sequence
@@ -20,6 +19,7 @@ from typing import Any
 
 from numba.core import event as numba_event
 
+from swarmcomm.cli_network import add_network
 from swarmcomm.config import ConfigError
 
 __all__ = ["main", "build_parser"]
@@ -186,86 +186,6 @@ def _add_simulate(sub) -> None:
     p.set_defaults(func=cmd_simulate)
 
 
-# ----------------------------------------------------------------------------- network
-def cmd_network(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from swarmcomm.comm import neighbor_graph
-    from swarmcomm.comm.graph import check_params
-
-    defaults = {"d_met": 40.0, "n_top": 7, "d_vis": math.inf, "phi": 2 * math.pi / 3}
-    given = {k: getattr(args, k) for k in defaults}
-    check_params(args.body_radius, **{k: defaults[k] if v is None else v
-                                      for k, v in given.items()}, strict=True)
-    table = _read_csv(args.file, ("x", "y", "heading"))
-    obstacles = None
-    if args.obstacles:
-        o = _read_csv(args.obstacles, ("x", "y", "radius"))
-        obstacles = np.column_stack([o["x"], o["y"], o["radius"]])
-    params = {k: v for k, v in given.items() if v is not None}
-    A = neighbor_graph(args.model, np.column_stack([table["x"], table["y"]]), table["heading"],
-                       obstacles=obstacles, body_radius=args.body_radius, **params).tocoo()
-    order = np.lexsort((A.col, A.row))
-    lines = ["i,j"] + [f"{i},{j}" for i, j in zip(A.row[order], A.col[order])]
-    text = "\n".join(lines) + "\n"
-    if args.out:
-        from swarmcomm.files import atomic_file
-
-        with atomic_file(args.out) as tmp:
-            tmp.write_text(text)
-        print(f"{len(order)} links among {len(table['x'])} individuals -> {args.out}",
-              file=sys.stderr)
-    else:
-        sys.stdout.write(text)
-    return 0
-
-
-def _read_csv(path: str, columns: Sequence[str]) -> dict[str, Any]:
-    import csv
-    from pathlib import Path
-
-    import numpy as np
-
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"no such file: {path}", field="file")
-    try:
-        # utf-8-sig: spreadsheet programs start their CSV files with a byte-order mark.
-        with p.open(newline="", encoding="utf-8-sig") as fh:
-            reader = csv.DictReader(fh)
-            header = [h.strip() for h in (reader.fieldnames or [])]
-            missing = [c for c in columns if c not in header]
-            if missing:
-                raise ConfigError(f"{path}: missing column(s) {', '.join(missing)} "
-                                  f"(found: {', '.join(header) or 'none'})", field="file")
-            rows = [{k.strip(): v for k, v in r.items() if k is not None} for r in reader]
-    except (UnicodeDecodeError, csv.Error) as err:
-        raise ConfigError(f"{path}: not a readable CSV text file ({err})", field="file") from None
-    out = {}
-    for c in columns:
-        try:
-            out[c] = np.array([float(r[c]) for r in rows], dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ConfigError(f"{path}: column {c!r} must hold numbers", field="file") from None
-    return out
-
-
-def _add_network(sub) -> None:
-    p = sub.add_parser("network", allow_abbrev=False, help="neighbour graph of tracked positions (CSV in, edges out)",
-                       description="Read columns x, y, heading (px, rad) and write the directed "
-                       "edge list i,j (j in N_i) of a communication model.")
-    p.add_argument("file", help="CSV with columns x, y, heading")
-    p.add_argument("--model", default="visual", help="communication model [default: visual]")
-    p.add_argument("--out", help="output CSV (default: standard output)")
-    p.add_argument("--obstacles", help="CSV with columns x, y, radius (occluders)")
-    p.add_argument("--body-radius", type=float, default=3.0, help="body radius, px [3]")
-    p.add_argument("--d-met", type=float, default=None, help="metric range, px [40]")
-    p.add_argument("--n-top", type=int, default=None, help="topological count [7]")
-    p.add_argument("--d-vis", type=float, default=None, help="visual range, px [unbounded]")
-    p.add_argument("--phi", type=float, default=None, help="field-of-view half-angle, rad [2pi/3]")
-    p.set_defaults(func=cmd_network)
-
-
 # ----------------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
     from swarmcomm.bench import campaign_throughput, run_bench
@@ -397,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"swarmcomm {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
-    _add_network(sub)
+    add_network(sub)
     _add_bench(sub)
     _add_figure(sub)
     from swarmcomm.analysis.cli import add_parser as add_analyze
