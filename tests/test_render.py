@@ -11,11 +11,22 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from swarmcomm import figure_tasks as ft
+from swarmcomm import glyphs
 from swarmcomm import render as rd
 from swarmcomm.config import ConfigError
 from swarmcomm.configure import make_config
+from swarmcomm.legend import (
+    AGENT_LABEL,
+    LINK_LABEL,
+    OBSTACLE_LABEL,
+    agent_colours,
+    frame_entries,
+    perceivers,
+)
 from swarmcomm.render import draw_frame, ffmpeg_path, figure_tasks, frames_for, render, view_of
 from swarmcomm.simulate import Frame, simulate
+from swarmcomm.tasks.base import get_task, names
 
 SIZE = 400
 
@@ -173,16 +184,25 @@ def test_figure_tasks_sheet(tmp_path):
     out = figure_tasks(tmp_path / "sheet.png", models=("metric", "visual"),
                        tasks=("targets", "avoid"), N=20, steps=80, panel=200)
     with Image.open(out) as im:
-        assert im.size == (400, 400)
+        _assert_sheet_size(im.size, panel=200, cols=2, rows=2)
     _assert_nontrivial(_pixels(out))
     with pytest.raises(ConfigError):
         figure_tasks(tmp_path / "sheet.gif")
 
 
+def _assert_sheet_size(size, *, panel: int, cols: int, rows: int) -> None:
+    """``panel * cols`` wide, ``(panel + strip) * rows`` high: a legend strip below each row
+    of 20 to 80 px (one to three lines of labels)."""
+    w, h = size
+    assert w == panel * cols
+    strip, rest = divmod(h - panel * rows, rows)
+    assert rest == 0 and 20 <= strip <= 80, size
+
+
 def test_figure_tasks_defaults(tmp_path):
     out = figure_tasks(tmp_path / "fig" / "tasks.png")
     with Image.open(out) as im:
-        assert im.size == (3 * 400, 6 * 400)  # the study's six tasks
+        _assert_sheet_size(im.size, panel=400, cols=3, rows=6)  # the study's six tasks
     px = _pixels(out)
     _assert_nontrivial(px)
     for colour in (rd._NOT_FOUND, rd._GOAL, rd._RALLY, rd._PREDATOR, rd._LEADER, rd._AGENT):
@@ -246,7 +266,7 @@ def test_predator_is_not_drawn_as_an_obstacle_and_leader_links_highlight():
                   head=np.zeros(3), edges=np.array([[1, 3], [0, 1], [1, 0]]), bodies=leader,
                   occluders=np.zeros((0, 3)),
                   task={"leader": leader[0], "body": 3.0, "sees": np.zeros(3, bool)})
-    assert rd._sees(frame).tolist() == [False, True, False]
+    assert perceivers(frame).tolist() == [False, True, False]
     assert "see leader 1/3" in rd._status(frame, make_config("follow", N=3))
     fig, ax = _axes()
     draw_frame(ax, frame, make_config("follow", N=3), title="x")
@@ -290,7 +310,170 @@ def test_figure_tasks_cli_options_and_formats(tmp_path, capsys):
     out = tmp_path / "sheet.png"
     assert main(["figure", "tasks", "--tasks", "avoid", "--models", "metric,visual", "--N", "20",
                  "--at", "20", "--format", "png,svg", "--dpi", "50", "--out", str(out)]) == 0
-    assert Image.open(out).size == (400, 200)  # 2 x 1 panels of 400 px at 100 -> 50 dpi
+    w, h = Image.open(out).size  # 2 x 1 panels of 400 px at 100 -> 50 dpi, and the legend
+    assert w == 400 and 200 + 10 <= h <= 200 + 40
     assert out.with_suffix(".svg").stat().st_size > 0
     assert main(["figure", "tasks", "--tasks", "nosuch", "--out", str(out)]) == 2
     assert main(["figure", "tasks", "--format", "bmp", "--out", str(out)]) == 2
+
+
+# ---------------------------------------------------------------- legends
+
+
+def _shown(g, n: int) -> bool:
+    if isinstance(g, glyphs.Tint):
+        return bool(np.asarray(g.mask, bool)[:n].any())
+    return len(np.asarray(g.xy, float).reshape(-1, 2)) > 0
+
+
+def _colours_of(g) -> set[str]:
+    """The colours a glyph puts on screen (hex, lower case; "none" left out)."""
+    if isinstance(g, glyphs.Disk):
+        cs = {g.face, g.edge}
+    elif isinstance(g, glyphs.Marker):
+        cs = {g.colour, g.edge}
+    else:
+        cs = {g.colour}
+    return {matplotlib.colors.to_hex(c) for c in cs if c != "none"}
+
+
+def _proxy_colours(proxies) -> set[str]:
+    out = set()
+    for p in proxies:
+        if isinstance(p, matplotlib.lines.Line2D):
+            cs = [p.get_color(), p.get_markerfacecolor(), p.get_markeredgecolor()]
+        else:
+            cs = [p.get_facecolor(), p.get_edgecolor()]
+        out |= {matplotlib.colors.to_hex(c) for c in cs
+                if not (isinstance(c, str) and c == "none")
+                and matplotlib.colors.to_rgba(c)[3] > 0}
+    return out
+
+
+#: task -> model of its legend test (visual: the follow task's leader is seen and linked)
+LEGEND_MODELS = {"follow": "visual", "avoid": "metric", "targets": "topological"}
+
+
+@pytest.mark.parametrize("task", names())
+def test_every_glyph_on_screen_has_its_label_in_the_legend(task):
+    spec = get_task(task)
+    steps = 60
+    r = simulate(task, model=LEGEND_MODELS.get(task, "visual"), seed=2, N=30, steps=steps,
+                 record=[spec.sheet_at(make_config(task, N=30, steps=steps), steps)])
+    frame, cfg = r.frames[0], r.config
+    fig, ax = _axes()
+    draw_frame(ax, frame, cfg, legend=True)
+    leg = ax.get_legend()
+    texts = [t.get_text() for t in leg.get_texts()]
+    assert len(texts) == len(set(texts)), "a label twice"
+    entries = frame_entries(frame, cfg)
+    assert list(entries) == texts
+    n = len(frame.pos)
+    shapes = spec.glyphs(frame.task, cfg)
+    expected = set()
+    for g in shapes:
+        if not _shown(g, n):
+            continue
+        assert g.label, f"{task}: a {type(g).__name__} of {_colours_of(g)} has no label"
+        assert g.label in texts
+        expected.add(g.label)
+        if not isinstance(g, glyphs.Tint):  # drawn as it is drawn: same colours
+            assert _colours_of(g) <= _proxy_colours(entries[g.label].proxies), g.label
+    # every agent colour on screen: the agents, the task's tints, those seeing the leader
+    tints = {g.colour: g.label for g in shapes if isinstance(g, glyphs.Tint)}
+    for colour in set(agent_colours(frame, shapes).tolist()):
+        label = {glyphs.AGENT: AGENT_LABEL, glyphs.SEES: "has the leader in N_i"}.get(
+            colour, tints.get(colour))
+        assert label in texts, f"{task}: agents of {colour} unnamed"
+        assert matplotlib.colors.to_hex(colour) in _proxy_colours(entries[label].proxies)
+        expected.add(label)
+    edges = np.asarray(frame.edges).reshape(-1, 2)
+    if (edges[:, 1] < n).any():
+        expected.add(LINK_LABEL)
+    if (edges[:, 1] >= n).any():
+        expected.add("link to the leader")
+    if len(rd._obstacles(frame)):
+        expected.add(OBSTACLE_LABEL)
+    assert set(texts) == expected  # nothing unnamed, nothing named that is not shown
+    # outside the arena, to its right
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    assert leg.get_window_extent(renderer).x0 >= ax.get_window_extent(renderer).x1
+
+
+def test_legend_labels_of_the_study_tasks():
+    """Each task names what it draws (the labels a reader of the figure sees)."""
+    want = {"targets": {"target found", "target not found"}, "goal": {"goal area",
+            "informed agent"}, "rally": {"rally area", "informed agent"},
+            "disperse": {"dispersion centre"}, "avoid": {"predator", "predator's reach (r_a)"},
+            "follow": {"leader"}}
+    for task, labels in want.items():
+        cfg = make_config(task, N=10)
+        r = simulate(task, seed=1, N=10, steps=5, record=[5])
+        snap = dict(r.frames[0].task)
+        if task == "targets":  # one found, one not
+            snap["found"] = np.arange(len(snap["found"])) % 2 == 0
+        if "informed" in snap:
+            snap["informed"] = np.ones(10, bool)
+        got = {g.label for g in get_task(task).glyphs(snap, cfg)}
+        assert got == labels, task
+    assert get_task("follow").body_name == "leader"
+
+
+def _capture(monkeypatch, module, name):
+    """Record the figures passed to / made by ``module.name``."""
+    figs = []
+    original = getattr(module, name)
+
+    def spy(*args, **kwargs):
+        out = original(*args, **kwargs)
+        figs.append(out if name == "_figure" else args[0])
+        return out
+
+    monkeypatch.setattr(module, name, spy)
+    return figs
+
+
+def _clear_of_axes(fig, leg) -> None:
+    """The legend inside the figure and clear of every axes (its title and ticks included)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box = leg.get_window_extent(renderer)
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y0 >= 0
+    for ax in fig.axes:
+        other = ax.get_tightbbox(renderer)
+        assert box.y1 <= other.y0 or box.y0 >= other.y1, "the legend overlaps a panel"
+
+
+def test_render_draws_the_legend_below_the_arena(monkeypatch, tmp_path):
+    figs = _capture(monkeypatch, rd, "_figure")
+    r = simulate("follow", model="visual", seed=2, N=30, steps=40, record=[0, 20, 40])
+    render(r, tmp_path / "f.png", size=SIZE)
+    render(r, tmp_path / "f.gif", size=SIZE)
+    for fig in figs:
+        assert len(fig.legends) == 1
+        _clear_of_axes(fig, fig.legends[0])
+        texts = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert texts[0] == AGENT_LABEL and "leader" in texts
+    # the animation's legend is the union over its frames: at least the snapshot's
+    png, gif = ([t.get_text() for t in f.legends[0].get_texts()] for f in figs)
+    assert set(png) <= set(gif)
+
+
+def test_figure_tasks_has_a_legend_below_each_row(monkeypatch, tmp_path):
+    figs = _capture(monkeypatch, ft, "write_figure")
+    figure_tasks(tmp_path / "s.png", tasks=("avoid", "goal"), models=("metric", "visual"),
+                 N=20, steps=60, panel=200)
+    (fig,) = figs
+    assert len(fig.legends) == 2 and len(fig.axes) == 4
+    rows = [[t.get_text() for t in leg.get_texts()] for leg in fig.legends]
+    assert {"predator", "predator's reach (r_a)"} <= set(rows[0])
+    assert "goal area" in rows[1] and OBSTACLE_LABEL in rows[1]
+    for leg in fig.legends:
+        _clear_of_axes(fig, leg)
+    # each legend sits below its own row, above the next
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    y = [leg.get_window_extent(renderer).y0 for leg in fig.legends]
+    tops = [fig.axes[k].get_window_extent(renderer).y0 for k in (0, 2)]
+    assert tops[1] < y[0] < tops[0] and y[1] < tops[1]

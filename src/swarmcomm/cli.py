@@ -233,10 +233,18 @@ def cmd_figure(args: argparse.Namespace) -> int:
                            n_top=args.n_top, dpi=dpi, formats=formats)
         print(f"wrote {path}")
         return 0
-    from swarmcomm.render import figure_tasks
+    models = [m for m in args.models.split(",") if m]
+    if args.kind == "models":
+        from swarmcomm.figure_models import figure_models
+
+        path = figure_models(args.out or "models.png", N=args.N, seed=args.seed, models=models,
+                             at=args.at or 0, formats=formats, dpi=dpi)
+        print(f"wrote {path}" + (f" (and {', '.join(formats[1:])})" if formats and
+                                 len(formats) > 1 else ""))
+        return 0
+    from swarmcomm.figure_tasks import figure_tasks
 
     tasks = [t for t in args.tasks.split(",") if t] if args.tasks else None
-    models = [m for m in args.models.split(",") if m]
     path = figure_tasks(args.out or "tasks.png", models=models, tasks=tasks, N=args.N,
                         seed=args.seed, at=args.at, formats=formats, dpi=dpi)
     print(f"wrote {path}" + (f" (and {', '.join(formats[1:])})" if formats and
@@ -246,24 +254,27 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
 def _add_figure(sub) -> None:
     p = sub.add_parser("figure", allow_abbrev=False, help="figure sheets (tasks x models, "
-                       "series over time)")
-    p.add_argument("kind", choices=["tasks", "series"], help="tasks: the study's figure of "
-                   "tasks; series: NCC, POL, MIL, DEG over time per model, from a database "
-                   "of a campaign run with series: true")
+                       "the models on one swarm, series over time)")
+    p.add_argument("kind", choices=["tasks", "models", "series"], help="tasks: the study's "
+                   "figure of tasks; models: one swarm's neighbour graph under each model, "
+                   "occluded lines of sight faint; series: NCC, POL, MIL, DEG over time per "
+                   "model, from a database of a campaign run with series: true")
     p.add_argument("db", nargs="?", default=None, metavar="DB.sqlite",
                    help="with series: the results database")
-    p.add_argument("--out", default=None, help="[tasks.png / series.png]")
+    p.add_argument("--out", default=None, help="[tasks.png / models.png / series.png]")
     p.add_argument("--series", default="NCC,POL,MIL,DEG", metavar="S1,S2",
                    help="with series: the series drawn [NCC,POL,MIL,DEG]")
     p.add_argument("--n-top", type=int, default=7, dest="n_top",
                    help="with series: n_top of the topological model shown [7]")
     p.add_argument("--N", type=int, default=50)
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--at", type=int, default=None, help="iteration shown in every panel")
+    p.add_argument("--at", type=int, default=None, help="iteration shown in every panel "
+                   "(models: of the free-swarming trial, under the metric model) [tasks: "
+                   "one per task; models: 0, the start]")
     p.add_argument("--tasks", default=None, metavar="T1,T2",
                    help="with tasks: the rows (default: the study's six tasks)")
     p.add_argument("--models", default="metric,topological,visual", metavar="M1,M2",
-                   help="with tasks: the columns [metric,topological,visual]")
+                   help="with tasks, models: the columns [metric,topological,visual]")
     p.add_argument("--format", default=None, metavar="png,pdf,svg",
                    help="format(s), comma-separated (default: --out's suffix)")
     p.add_argument("--dpi", type=int, default=200,

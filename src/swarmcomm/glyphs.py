@@ -3,7 +3,9 @@
 A task returns a list of glyphs from its ``glyphs`` hook (as a VMAS scenario does from
 ``extra_render``); :mod:`swarmcomm.render` draws them with the agents, links and obstacles, so
 render.py knows no task. Sizes are in px; ``min_size`` keeps a glyph visible in a
-whole-arena view (a multiple of the agents' drawn size).
+whole-arena view (a multiple of the agents' drawn size). ``label`` names what a glyph shows in
+the picture's legend (:mod:`swarmcomm.legend`): glyphs of one label share one legend entry,
+drawn as the glyphs are; a glyph without a label has no entry.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ class Disk:
     z: float = 3.0
     min_size: float = 0.0
     in_view: bool = False  # keep it inside a zoomed view
+    label: str = ""
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,7 @@ class Ring:
     alpha: float = 1.0
     z: float = 3.0
     in_view: bool = False
+    label: str = ""
 
 
 @dataclass(frozen=True)
@@ -72,6 +76,7 @@ class Marker:
     edge_width: float = 0.5
     z: float = 3.0
     in_view: bool = False
+    label: str = ""
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,7 @@ class Tint:
 
     mask: np.ndarray
     colour: str
+    label: str = ""
 
 
 Glyph = Disk | Ring | Marker | Tint

@@ -1,7 +1,8 @@
 """Rendering trials: PNG snapshots, GIF / MP4 animations and the figure of tasks.
 
-One concern in about 585 lines: drawing; what a task draws is declared by the task
-(:mod:`swarmcomm.glyphs`).
+One concern: drawing a trial; what a task draws is declared by the task
+(:mod:`swarmcomm.glyphs`), named in the legend by :mod:`swarmcomm.legend`, and drawn with the
+primitives of :mod:`swarmcomm.drawing`.
 
 Everything draws on a :class:`matplotlib.figure.Figure` with its own Agg canvas (never pyplot),
 so rendering neither needs a display nor changes the backend or state of other matplotlib users.
@@ -12,8 +13,9 @@ so rendering neither needs a display nor changes the backend or state of other m
 - :func:`render` writes a trial's recorded frames by the file's suffix: ``.png`` (one frame),
   ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, where it is installed).
 - :func:`frames_for` says which iterations to record for a render.
-- :func:`figure_tasks` writes a sheet like the study's figure of tasks: one row per task, one
-  column per communication model, every panel at the same iteration.
+- :func:`figure_tasks` (in :mod:`swarmcomm.figure_tasks`, importable from here) writes a
+  sheet like the study's figure of tasks: one row per task, one column per communication
+  model, every panel at the same iteration.
 
 Examples
 --------
@@ -35,7 +37,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from swarmcomm import glyphs
+from swarmcomm import legend as legend_mod
 from swarmcomm.config import ConfigError, TrialConfig
+from swarmcomm.drawing import draw_glyphs, pair_segments, polyline, triangles
+from swarmcomm.drawing import obstacles as _obstacles
 from swarmcomm.files import atomic_file
 from swarmcomm.tasks.base import get_task
 
@@ -44,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from swarmcomm.simulate import Frame, TrialResult
 
-__all__ = ["draw_frame", "render", "frames_for", "figure_tasks", "view_of", "SUFFIXES"]
+__all__ = ["draw_frame", "render", "frames_for", "view_of", "SUFFIXES"]
 
 #: File suffixes :func:`render` writes.
 SUFFIXES = (".png", ".gif", ".mp4")
@@ -77,48 +82,8 @@ def _bounds(config: TrialConfig) -> tuple[float, float, float, float]:
     return 0.0, float(config.arena.width), 0.0, float(config.arena.height)
 
 
-def _obstacles(frame: Frame) -> np.ndarray:
-    """The frame's obstacles (grey disks); a task's other occluders it draws itself."""
-    occ = frame.obstacles if frame.obstacles is not None else frame.occluders
-    occ = np.asarray(occ, float).reshape(-1, 3)
-    return occ[occ[:, 2] > 0]
-
-
 def _task_glyphs(frame: Frame, config: TrialConfig) -> list[glyphs.Glyph]:
     return get_task(config.task).glyphs(frame.task, config) if frame.task else []
-
-
-def _draw_glyphs(ax: Axes, shapes: Sequence[glyphs.Glyph], size: float) -> None:
-    """Disks, rings and markers of a task, each at its own z-order (tints are the agents')."""
-    from matplotlib.collections import PatchCollection
-    from matplotlib.patches import Circle
-
-    for g in shapes:
-        if isinstance(g, glyphs.Tint):
-            continue
-        xy = np.asarray(g.xy, float).reshape(-1, 2)
-        if not len(xy):
-            continue
-        if isinstance(g, glyphs.Disk):
-            r = max(float(g.radius), g.min_size * size)
-            ax.add_collection(PatchCollection([Circle(p, r) for p in xy], fc=g.face, ec=g.edge,
-                                              lw=g.lw, alpha=g.alpha, zorder=g.z))
-        elif isinstance(g, glyphs.Ring):
-            ax.add_collection(PatchCollection([Circle(p, float(g.radius)) for p in xy],
-                                              fc="none", ec=g.colour, lw=g.lw, alpha=g.alpha,
-                                              ls="--" if g.dashed else "-", zorder=g.z))
-        elif isinstance(g, glyphs.Marker):
-            ax.plot(xy[:, 0], xy[:, 1], marker=g.marker, color=g.colour, ms=g.size,
-                    mec=g.edge, mew=g.edge_width, zorder=g.z, linestyle="none")
-
-
-def _triangles(pos: np.ndarray, head: np.ndarray, size: float) -> np.ndarray:
-    """[N, 3, 2] triangle vertices pointing along each heading (tip 1 x size ahead)."""
-    h = np.column_stack([np.cos(head), np.sin(head)])
-    p = np.column_stack([-h[:, 1], h[:, 0]])
-    tip = pos + size * h
-    back = pos - 0.7 * size * h
-    return np.stack([tip, back + 0.6 * size * p, back - 0.6 * size * p], axis=1)
 
 
 def _links(frame: Frame, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -133,17 +98,7 @@ def _links(frame: Frame, n: int) -> tuple[np.ndarray, np.ndarray]:
         keys = np.unique(lo * (n + 1) + hi)
         inner = np.column_stack([keys // (n + 1), keys % (n + 1)])
     outer = edges[(edges[:, 1] >= n) & (edges[:, 1] < len(nodes))]
-    return (np.stack([nodes[inner[:, 0]], nodes[inner[:, 1]]], axis=1),
-            np.stack([nodes[outer[:, 0]], nodes[outer[:, 1]]], axis=1))
-
-
-def _polyline(segments: np.ndarray, **style: Any):
-    """One Line2D drawing [E, 2, 2] segments (separated by NaN)."""
-    from matplotlib.lines import Line2D
-
-    gap = np.full((len(segments), 1, 2), np.nan)
-    xy = np.concatenate([segments, gap], axis=1).reshape(-1, 2)
-    return Line2D(xy[:, 0], xy[:, 1], solid_capstyle="butt", **style)
+    return pair_segments(nodes, inner), pair_segments(nodes, outer)
 
 
 def view_of(frames: Frame | Sequence[Frame], config: TrialConfig, *, pad: float = 0.15,
@@ -179,18 +134,6 @@ def view_of(frames: Frame | Sequence[Frame], config: TrialConfig, *, pad: float 
     return out[0], out[1], out[2], out[3]
 
 
-def _sees(frame: Frame) -> np.ndarray | None:
-    """[N] bool: agents that perceive a non-member body (the leader) in this frame's graph,
-    None when the task has no such body."""
-    if frame.bodies is None or not len(frame.bodies):
-        return None
-    n = len(frame.pos)
-    edges = np.asarray(frame.edges, np.int64).reshape(-1, 2)
-    sees = np.zeros(n, bool)
-    sees[edges[edges[:, 1] >= n, 0]] = True
-    return sees
-
-
 def _status(frame: Frame, config: TrialConfig) -> str:
     """The task's short note for the title (targets found, agents informed ...)."""
     return get_task(config.task).status(frame.task, frame) if frame.task else ""
@@ -199,7 +142,7 @@ def _status(frame: Frame, config: TrialConfig) -> str:
 def draw_frame(ax: Axes, frame: Frame, config: TrialConfig, *, links: bool = True,
                title: str | None = None,
                view: tuple[float, float, float, float] | None = None,
-               ticks: bool = True) -> Axes:
+               ticks: bool = True, legend: bool = False) -> Axes:
     """Draw one recorded iteration on a matplotlib axes.
 
     Parameters
@@ -219,6 +162,10 @@ def draw_frame(ax: Axes, frame: Frame, config: TrialConfig, *, links: bool = Tru
         Region to show ``(x0, x1, y0, y1)``; default the whole arena. Marker sizes follow it.
     ticks
         Show the coordinate ticks.
+    legend
+        Draw the frame's legend (:func:`swarmcomm.legend.frame_entries`: every label of what
+        it shows) outside the axes, to its right; pictures that place it themselves
+        (:func:`render`, the figure of tasks) leave this False.
 
     Returns
     -------
@@ -249,7 +196,7 @@ def draw_frame(ax: Axes, frame: Frame, config: TrialConfig, *, links: bool = Tru
                            zorder=0.5))
 
     shapes = _task_glyphs(frame, config)
-    _draw_glyphs(ax, shapes, size)
+    draw_glyphs(ax, shapes, size)
 
     # obstacles
     obs = _obstacles(frame)
@@ -266,21 +213,19 @@ def draw_frame(ax: Axes, frame: Frame, config: TrialConfig, *, links: bool = Tru
         alpha = 0.45 if dense <= 1 else max(0.12, 0.45 / math.sqrt(dense))
         # one path per colour (NaN-separated segments): far faster than a LineCollection
         if len(inner):
-            ax.add_line(_polyline(inner, color=_LINK, lw=lw, alpha=alpha, zorder=4))
+            ax.add_line(polyline(inner, color=_LINK, lw=lw, alpha=alpha, zorder=4))
         if len(outer):
-            ax.add_line(_polyline(outer, color=_LEADER_LINK, lw=0.7, alpha=0.6, zorder=4))
+            ax.add_line(polyline(outer, color=_LEADER_LINK, lw=0.7, alpha=0.6, zorder=4))
 
     # agents: the task's tints (informed ...), then those that perceive the leader
     if n:
-        colours = np.full(n, _AGENT, dtype=object)
-        for g in shapes:
-            if isinstance(g, glyphs.Tint):
-                colours[np.asarray(g.mask, bool).reshape(-1)[:n]] = g.colour
-        sees = _sees(frame)
-        if sees is not None:
-            colours[sees] = _SEES
-        ax.add_collection(PolyCollection(_triangles(pos, head, size), facecolors=list(colours),
+        colours = legend_mod.agent_colours(frame, shapes)
+        ax.add_collection(PolyCollection(triangles(pos, head, size), facecolors=list(colours),
                                          edgecolors="black", linewidths=0.25, zorder=5))
+    if legend:
+        legend_mod.add_legend(ax, legend_mod.frame_entries(frame, config, links=links,
+                                                           shapes=shapes),
+                              loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
     ax.set_xlim(vx0, vx1)
     ax.set_ylim(vy0, vy1)
@@ -421,6 +366,9 @@ def render(result: TrialResult, path: str | Path, *, at: int | None = None, fps:
     ------
     ConfigError
         Unknown suffix, nothing or not that iteration recorded, ffmpeg missing for ``.mp4``.
+
+    The legend below the arena names everything the frames show (one legend for an
+    animation: the union over its frames).
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -447,7 +395,14 @@ def render(result: TrialResult, path: str | Path, *, at: int | None = None, fps:
     cfg = result.config
     view = view_of(shown, cfg) if zoom else None
     fig = _figure(size)
-    ax = fig.add_axes((0.07, 0.05, 0.88, 0.88))
+    # the legend of everything the frames show, in a strip below the arena (never over it)
+    entries = legend_mod.merge(*(legend_mod.frame_entries(f, cfg, links=links) for f in shown))
+    leg = legend_mod.add_legend(fig, entries, width=0.96 * size, loc="lower center",
+                                bbox_to_anchor=(0.5, 0.005), frameon=False)
+    top = leg.get_window_extent(fig.canvas.get_renderer()).y1 if leg else 0.0
+    bottom = max((top + (20 if suffix == ".png" else 6)) / size, 0.05)  # room for the ticks
+    side = 0.93 - bottom
+    ax = fig.add_axes((0.07 + (0.88 - side) / 2, bottom, side, side))
     path.parent.mkdir(parents=True, exist_ok=True)
 
     drawn: list[Any] = []
@@ -489,97 +444,12 @@ def render(result: TrialResult, path: str | Path, *, at: int | None = None, fps:
 
 
 # --------------------------------------------------------------------------------------------
-# the figure of tasks
+# the figure of tasks: swarmcomm.figure_tasks (imported here on first use)
 
 
-def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topological",
-                                                              "visual"),
-                 tasks: Sequence[str] | None = None,
-                 N: int = 50, at: int | None = None, seed: int = 1, steps: int | None = None,
-                 panel: int = 400, links: bool = True, formats: Sequence[str] | None = None,
-                 dpi: int = 100, **factors: Any) -> Path:
-    """Write a sheet like the study's figure of tasks: rows = tasks, columns = models.
+def __getattr__(name: str) -> Any:
+    if name == "figure_tasks":
+        from swarmcomm.figure_tasks import figure_tasks
 
-    Each task's trial is run for every model with the same seed and shortened length
-    (``steps``, default the task's ``sheet_steps``) and every panel of a row shows the same iteration
-    (``at``, default a telling one per task: ``Task.sheet_at``), zoomed on the region of
-    interest (the swarm over that row's panels and the task's entities).
-
-    Parameters
-    ----------
-    out
-        PNG path to write.
-    models, tasks
-        Columns and rows (default tasks: every registered task with a primary metric, in
-        their declared order: the study's six).
-    N, seed, steps, **factors
-        Passed to :func:`swarmcomm.simulate.simulate`.
-    at
-        The iteration shown in every panel (clipped to each task's ``steps``).
-    panel
-        Panel size, pixels at 100 dpi: the sheet is ``panel * len(models)`` wide and
-        ``panel * len(tasks)`` high (``dpi / 100`` times that in a raster file).
-    formats
-        Formats to write (``png``, ``pdf``, ``svg``), each as ``out`` with its suffix replaced;
-        default: ``out``'s suffix.
-    dpi
-        Resolution of raster files, dots per inch.
-
-    Returns
-    -------
-    The path written.
-    """
-    from swarmcomm.configure import make_config
-    from swarmcomm.simulate import simulate
-
-    out = Path(out)
-    if out.suffix.lower() != ".png":
-        raise ConfigError(f"figure_tasks writes a .png, got {out.name!r}")
-    if tasks is None:  # every task with a primary metric: the study's six and plugins
-        from swarmcomm.tasks.base import names, task_order
-
-        tasks = task_order(t for t in names() if get_task(t).primary)
-    models, tasks = list(models), list(tasks)
-    if not models or not tasks:
-        raise ConfigError("figure_tasks needs at least one model and one task")
-    panel = int(panel)
-    if panel < 100:
-        raise ConfigError(f"panel must be >= 100 px, got {panel}")
-    out = Path(out)
-    formats = tuple(formats) if formats else (out.suffix.lower().lstrip(".") or "png",)
-    bad = [f for f in formats if f not in ("png", "pdf", "svg")]
-    if bad:
-        raise ConfigError(f"cannot draw the figure of tasks as {', '.join(bad)}: use png, pdf "
-                          "or svg", field="format")
-    layout = 100  # the panel sizes are pixels at this resolution
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(panel * len(models) / layout, panel * len(tasks) / layout),
-                 dpi=layout, facecolor="white")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(len(tasks), len(models), squeeze=False)
-    title_px = 44  # two lines of 9 pt title above each panel
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.005,
-                        top=1 - title_px / (panel * len(tasks)), wspace=0.04,
-                        hspace=title_px / panel * 1.1)
-    for row, task in enumerate(tasks):
-        spec = get_task(task)
-        n_steps = int(steps) if steps is not None else spec.sheet_steps
-        cfg = make_config(task, model=models[0], N=N, steps=n_steps, **factors)
-        t = spec.sheet_at(cfg, n_steps) if at is None else min(int(at), n_steps)
-        results = [simulate(task, model=m, seed=seed, N=N, steps=n_steps, record=[t],
-                            **factors) for m in models]
-        frames = [r.frames[0] for r in results]
-        view = view_of(frames, cfg)
-        for col, (res, frame) in enumerate(zip(results, frames, strict=True)):
-            note = _status(frame, res.config)
-            title = f"{task} · {res.config.comm.model} · t={frame.t}" + (
-                f"\n{note}" if note else "")
-            draw_frame(axes[row][col], frame, res.config, links=links, view=view, ticks=False,
-                       title=title)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    for fmt in formats:
-        with atomic_file(out.with_suffix(f".{fmt}")) as tmp:
-            fig.savefig(tmp, dpi=dpi, facecolor="white")
-    return out.with_suffix(f".{formats[0]}")
+        return figure_tasks
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -110,10 +110,12 @@ class Avoid(Task):
         if not snap.get("present", True):
             return []  # it has left the arena
         p = np.asarray(snap["predator"], float).reshape(1, 2)
-        return [Ring(p, config.zones.r_a, PREDATOR, lw=0.9, dashed=True, alpha=0.7, z=3),
+        return [Ring(p, config.zones.r_a, PREDATOR, lw=0.9, dashed=True, alpha=0.7, z=3,
+                     label="predator's reach (r_a)"),
                 Disk(p, float(snap["body"]), PREDATOR, edge="black", z=6, min_size=1.5,
-                     in_view=True),
-                Marker(p, "x", "white", size=5, edge="white", edge_width=1.5, z=6.1)]
+                     in_view=True, label="predator"),
+                Marker(p, "x", "white", size=5, edge="white", edge_width=1.5, z=6.1,
+                       label="predator")]
 
     sheet_steps = 200
 

@@ -35,7 +35,10 @@ snapshot(ts, b) -> dict
     Task entities of trial b for rendering.
 glyphs(snap, config) -> list of Glyph
     How the entities of a snapshot are drawn (:mod:`swarmcomm.glyphs`: disks, rings,
-    markers, agent tints); render.py knows no task.
+    markers, agent tints, each with its legend label); render.py knows no task.
+body_name
+    What the legend calls the task's perceivable non-member body (``bodies``), in "has the
+    <body_name> in N_i" and "link to the <body_name>" (default "body"; follow: "leader").
 status(snap, frame) -> str
     A short note for a picture's title ("found 3/20").
 sheet_steps, sheet_at(cfg, steps)
@@ -130,6 +133,8 @@ class Task:
     sheet_steps: ClassVar[int] = 250
     #: Position in reports and sheets (the study's order for its six tasks; ties by name).
     order: ClassVar[int] = 100
+    #: The legend's name of the perceivable non-member body of ``bodies`` (the leader).
+    body_name: ClassVar[str] = "body"
 
     def glyphs(self, snap: dict, config: TrialConfig) -> list[Glyph]:
         """The shapes that draw a snapshot's entities (default: none)."""

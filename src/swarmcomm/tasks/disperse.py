@@ -74,4 +74,4 @@ class Disperse(Task):
     def glyphs(self, snap, config):
         c = np.asarray(snap["centre"], float).reshape(1, 2)
         return [Marker(c, "+", "black", size=10, edge="black", edge_width=1.2, z=3,
-                       in_view=True)]
+                       in_view=True, label="dispersion centre")]

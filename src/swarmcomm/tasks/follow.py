@@ -70,6 +70,7 @@ class Follow(Task):
     )
     primary = "SSTK"
     description = "follow a wandering leader"
+    body_name = "leader"
 
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         p, a, s = cfg.params, cfg.arena, cfg.swarm
@@ -129,7 +130,7 @@ class Follow(Task):
     def glyphs(self, snap, config):
         ld = np.asarray(snap["leader"], float).reshape(1, 2)
         return [Marker(ld, "*", LEADER, size=16, edge="black", edge_width=0.8, z=6,
-                       in_view=True)]
+                       in_view=True, label="leader")]
 
     def status(self, snap, frame):
         n = len(frame.pos)

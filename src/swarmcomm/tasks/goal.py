@@ -64,15 +64,15 @@ class InformedState(TaskState):
     everyone: np.ndarray
 
 
-def area_glyphs(snap: dict, colour: str, marker: str) -> list:
-    """A point's area (goal, rally point) as a tinted disk with its outline and a marker, and
-    the informed agents tinted."""
+def area_glyphs(snap: dict, colour: str, marker: str, label: str) -> list:
+    """A point's area (goal, rally point) as a tinted disk with its outline and a marker, one
+    legend entry ``label``, and the informed agents tinted."""
     g = np.asarray(snap["goal"], float).reshape(1, 2)
     r = float(snap["goal_radius"])
-    return [Disk(g, r, colour, alpha=0.25, lw=0, z=1, in_view=True),
-            Ring(g, r, colour, lw=1.5, z=1.1),
-            Marker(g, marker, colour, size=10, z=1.2),
-            Tint(np.asarray(snap["informed"], bool), INFORMED)]
+    return [Disk(g, r, colour, alpha=0.25, lw=0, z=1, in_view=True, label=label),
+            Ring(g, r, colour, lw=1.5, z=1.1, label=label),
+            Marker(g, marker, colour, size=10, z=1.2, label=label),
+            Tint(np.asarray(snap["informed"], bool), INFORMED, label="informed agent")]
 
 
 class Informed:
@@ -168,7 +168,7 @@ class Goal(Task):
                 "informed": ts.informed[b].copy()}
 
     def glyphs(self, snap, config):
-        return area_glyphs(snap, GOAL, "*")
+        return area_glyphs(snap, GOAL, "*", "goal area")
 
     def status(self, snap, frame):
         return f"informed {int(np.sum(snap['informed']))}/{len(frame.pos)}"

@@ -108,7 +108,7 @@ class Rally(Task):
                 "DINF": nan_mean(ts.dinf_sum, ts.dinf_n)}
 
     def glyphs(self, snap, config):
-        return area_glyphs(snap, RALLY, "o")
+        return area_glyphs(snap, RALLY, "o", "rally area")
 
     def status(self, snap, frame):
         return f"informed {int(np.sum(snap['informed']))}/{len(frame.pos)}"

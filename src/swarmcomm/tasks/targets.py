@@ -87,8 +87,10 @@ class Targets(Task):
         tg = np.asarray(snap["targets"], float).reshape(-1, 2)
         found = np.asarray(snap["found"], bool)
         r = float(snap.get("radius", config.params.detect_radius))
-        return [Disk(tg[found], r, FOUND, edge="#1b5e20", z=3, min_size=1.2),
-                Disk(tg[~found], r, "none", edge=NOT_FOUND, lw=1.5, z=3, min_size=1.2)]
+        return [Disk(tg[found], r, FOUND, edge="#1b5e20", z=3, min_size=1.2,
+                     label="target found"),
+                Disk(tg[~found], r, "none", edge=NOT_FOUND, lw=1.5, z=3, min_size=1.2,
+                     label="target not found")]
 
     def status(self, snap, frame):
         return f"found {int(np.sum(snap['found']))}/{len(snap['found'])}"
