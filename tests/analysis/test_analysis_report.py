@@ -43,10 +43,11 @@ def test_planted_model_is_recommended_and_significant(report):
     for task, model in PLANTED.items():
         row = rec.loc[task]
         assert row["best"] == model
-        assert row["diff"] > 2 and row["t"] > 0
+        assert row["diff"] > 2 and row["stat"] > 0
         assert row["p"] < 1e-3 and row["omnibus_significant"] and row["significant"]
     anova = tables["anova"].set_index(["task", "metric"])
-    lsd = tables["lsd"]
+    lsd = tables["posthoc"]
+    assert set(lsd["method"]) == {"lsd"}
     for task, model in PLANTED.items():
         metric = rec.loc[task, "metric"]
         assert anova.loc[(task, metric), "significant"]
@@ -55,7 +56,7 @@ def test_planted_model_is_recommended_and_significant(report):
         for r in pairs.itertuples():
             if model in (r.model_a, r.model_b):
                 sign = 1 if r.model_a == model else -1
-                assert sign * r.diff > 0 and sign * r.t > 0 and r.p < 0.05
+                assert sign * r.diff > 0 and sign * r.stat > 0 and r.p < 0.05
 
 
 def test_failed_rows_and_n_top_restriction_are_reported(report, campaign):
@@ -127,7 +128,9 @@ def test_n_top_effect_detected(campaign_factory, tmp_path):
     assert nt.loc["D", "levels"] == "5, 6, 7, 8"
     assert nt.loc["D", "significant"] and nt.loc["D", "df_between"] == 3
     assert not nt.loc["NCC", "significant"] or nt.loc["NCC", "p"] > 1e-4
-    assert set(tables["figures"]["metric"]) == {"D", "NCC"}
+    figs = tables["figures"]
+    assert set(figs.loc[figs["kind"] == "box", "metric"]) == {"D", "NCC"}
+    assert list(figs.loc[figs["kind"] == "effects", "task"]) == ["avoid"]
 
 
 def test_no_effect_recommendation_is_flagged(campaign_factory, tmp_path):
@@ -140,7 +143,7 @@ def test_no_effect_recommendation_is_flagged(campaign_factory, tmp_path):
             assert "not significant" in r.note and not r.significant
     assert not rec["omnibus_significant"].all()
     skipped_lsd = tables["anova"][~tables["anova"]["significant"]]
-    lsd_keys = set(zip(tables["lsd"]["task"], tables["lsd"]["metric"]))
+    lsd_keys = set(zip(tables["posthoc"]["task"], tables["posthoc"]["metric"]))
     assert not lsd_keys & set(zip(skipped_lsd["task"], skipped_lsd["metric"]))
 
 
@@ -213,7 +216,7 @@ def test_degenerate_frames_do_not_crash(tmp_path):
     rec = tables["recommendation"].set_index("task")
     assert rec.loc["follow", "best"] == "metric" and pd.isna(rec.loc["follow", "runner_up"])
     assert math.isnan(rec.loc["avoid", "p"])
-    assert tables["lsd"].empty and tables["two_way"].empty
+    assert tables["posthoc"].empty and tables["two_way"].empty
     assert (tmp_path / "report.html").is_file()
     for rel in tables["figures"]["path"]:
         assert Path(tmp_path / rel).is_file()
@@ -346,4 +349,6 @@ def test_glossary_and_axis_units(tmp_path):
     assert "| % | higher |" in glossary
     from swarmcomm.analysis.format import axis_label
 
-    assert axis_label("D") == "D (%)" and axis_label("NCC") == "NCC (components)"
+    assert axis_label("D") == "D: dispersion increase (%)"
+    assert axis_label("NCC") == "NCC: connected components (components)"
+    assert axis_label("PR", "difference in ") == "PR: difference in agents within reach (%)"

@@ -12,8 +12,6 @@ from scipy import stats as sps
 from swarmcomm.analysis.stats import (
     describe_by_model,
     detect_factors,
-    lsd_pair,
-    lsd_pairwise,
     one_way_anova,
     ordered_models,
     two_way_anova,
@@ -60,34 +58,6 @@ def test_one_way_false_positive_rate_near_alpha():
         y, g = _groups(rng, [15, 15, 15, 15], [0.0, 0.0, 0.0, 0.0])
         hits += one_way_anova(y, g).p < 0.05
     assert 0.02 <= hits / n_sets <= 0.09
-
-
-def test_lsd_equals_textbook_formula():
-    data = {"metric": [1.0, 2.0, 3.0], "visual": [4.0, 5.0, 6.0, 7.0], "topological": [2.0, 2.0, 3.5]}
-    y = np.concatenate(list(data.values()))
-    g = np.concatenate([[k] * len(v) for k, v in data.items()])
-    n, k = len(y), len(data)
-    ss_within = sum(np.sum((np.array(v) - np.mean(v)) ** 2) for v in data.values())
-    mse, df = ss_within / (n - k), n - k
-    aov = one_way_anova(y, g)
-    assert aov.mse == pytest.approx(mse) and aov.df_within == df
-    table = lsd_pairwise(y, g, aov.mse, aov.df_within)
-    assert len(table) == 3
-    for row in table.itertuples():
-        a, b = np.array(data[row.model_a]), np.array(data[row.model_b])
-        t = (a.mean() - b.mean()) / math.sqrt(mse * (1 / a.size + 1 / b.size))
-        assert row.t == pytest.approx(t, rel=1e-12)
-        assert row.p == pytest.approx(2 * sps.t.sf(abs(t), df), rel=1e-10)
-        assert row.df == df and row.diff == pytest.approx(a.mean() - b.mean())
-    # order follows the built-in model order: metric, visual, topological
-    assert list(zip(table.model_a, table.model_b)) == [
-        ("metric", "visual"), ("metric", "topological"), ("visual", "topological")]
-
-
-def test_lsd_pair_undefined_error_term():
-    assert all(math.isnan(v) for v in lsd_pair(1.0, 3, 2.0, 3, 0.0, 4))
-    assert all(math.isnan(v) for v in lsd_pair(1.0, 3, 2.0, 3, math.nan, 4))
-    assert all(math.isnan(v) for v in lsd_pair(1.0, 3, 2.0, 3, 1.0, 0))
 
 
 def _balanced_two_way(rng: np.random.Generator):

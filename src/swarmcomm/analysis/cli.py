@@ -4,6 +4,8 @@ Usage::
 
     swarmcomm analyze RESULTS.sqlite --out report/ [--n-top 7] [--alpha 0.05]
                       [--reference FILE.csv] [--metrics PF,NCC,...]
+                      [--posthoc lsd|tukey|holm|games-howell] [--format png,pdf,svg]
+                      [--dpi 200] [--self-contained]
 
 The main CLI calls :func:`add_parser` with its subparsers; the parsed namespace carries the
 handler as ``func`` (and ``handler``). Bad input raises :class:`swarmcomm.config.ConfigError`,
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from swarmcomm.analysis.posthoc import POSTHOC_METHODS
 from swarmcomm.cli_args import add_db, db_of
 from swarmcomm.config import ConfigError
 
@@ -45,9 +48,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     """
     parser = subparsers.add_parser(
         "analyze", allow_abbrev=False, help="analyse a results database into a report folder",
-        description="Descriptive statistics, one-way and two-way ANOVA, Fisher's LSD, the "
-                    "n_top test, box plots and a recommendation table per task and metric, "
-                    "written as report.md, report.html, figures/*.png and tables/*.csv.")
+        description="Descriptive statistics, one-way and two-way ANOVA, a post-hoc test "
+                    "(Fisher's LSD by default), Kruskal-Wallis and Dunn, assumption checks, the "
+                    "n_top test, box plots with letter displays, effect-size figures and a "
+                    "recommendation table per task and metric (Haque et al., IEEE RA-L 2018; "
+                    "docs/model.md section 7.1), written as report.md, report.html, figures/ and "
+                    "tables/*.csv and *.tex.")
     add_db(parser)
     parser.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
                         help="report folder (default: report)")
@@ -60,6 +66,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                              "beside ours")
     parser.add_argument("--metrics", type=_metric_list, default=None, metavar="M1,M2",
                         help="metrics to analyse (default: every recorded metric)")
+    parser.add_argument("--posthoc", default="lsd", choices=POSTHOC_METHODS,
+                        help="pairwise test after the ANOVA: Fisher's LSD (the study's), "
+                             "Tukey's HSD, Holm-adjusted LSD or Games-Howell (default: lsd)")
     add_figure_options(parser)
     parser.add_argument("--self-contained", action="store_true", dest="self_contained",
                         help="embed the figures in report.html, so that it stands alone")
@@ -99,7 +108,7 @@ def run_analyze(args: argparse.Namespace) -> int:
         raise ConfigError(f"--alpha must lie strictly between 0 and 1, got {args.alpha}", "alpha")
     tables = analyze(db_of(args), args.out, n_top=args.n_top, alpha=args.alpha,
                      reference=args.reference, metrics=args.metrics, formats=args.format,
-                     dpi=args.dpi, self_contained=args.self_contained)
+                     dpi=args.dpi, self_contained=args.self_contained, posthoc=args.posthoc)
     n_fig = len(tables["figures"])
     n_rec = len(tables["recommendation"])
     print(f"report written to {args.out / 'report.md'} (and report.html): "

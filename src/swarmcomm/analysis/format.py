@@ -76,10 +76,14 @@ def counts_text(groups: np.ndarray, models: Sequence[str]) -> str:
     return ", ".join(f"{m} {by[m]}" for m in models if m in by)
 
 
-def axis_label(metric: str) -> str:
-    """``PR (%)``: the metric and its declared unit (its definition is in the glossary)."""
+def axis_label(metric: str, prefix: str = "") -> str:
+    """``PR: agents within reach (%)``: the metric, its declared full name and unit (its
+    definition is in the glossary); ``prefix`` goes before the name (``"difference in "``)."""
     m = metric_catalog().get(metric)
-    return f"{metric} ({m.unit})" if m is not None and m.unit else metric
+    if m is None:
+        return prefix + metric
+    name = f"{metric}: {prefix}{m.title}" if m.title else prefix + metric
+    return f"{name} ({m.unit})" if m.unit else name
 
 
 def glossary(metrics: Sequence[str]) -> list[Block]:

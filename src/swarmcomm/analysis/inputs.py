@@ -26,6 +26,16 @@ def check_options(n_top: int, alpha: float) -> None:
         raise ConfigError(f"n_top must be a positive integer, got {n_top!r}", "n_top")
 
 
+def check_posthoc(method: str) -> str:
+    """A post-hoc method of :data:`swarmcomm.analysis.posthoc.POSTHOC_METHODS`."""
+    from swarmcomm.analysis.posthoc import POSTHOC_METHODS
+
+    if not isinstance(method, str) or method.strip().lower() not in POSTHOC_METHODS:
+        raise ConfigError(f"unknown post-hoc method {method!r}: choose from "
+                          f"{', '.join(POSTHOC_METHODS)}", "posthoc")
+    return method.strip().lower()
+
+
 #: Figure formats a report or figure command can write, and the print resolution's bounds.
 FIGURE_FORMATS = ("png", "pdf", "svg")
 DPI_RANGE = (30, 1200)

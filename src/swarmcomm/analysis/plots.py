@@ -9,6 +9,7 @@ within 1.5 IQR of the box (Tukey) and the dots beyond them are the outliers.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,7 +20,8 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-__all__ = ["DPI", "model_colors", "box_stats", "draw_boxes", "plot_overall", "plot_by_factor"]
+__all__ = ["DPI", "model_colors", "box_stats", "draw_boxes", "plot_overall", "plot_by_factor",
+           "save_figure"]
 
 #: Resolution of the PNG figures (small figures, readable at 100 %).
 DPI: int = 90
@@ -200,7 +202,7 @@ def _limits(samples: Sequence[np.ndarray]) -> tuple[float, float]:
     return lo - pad, hi + pad
 
 
-def _save(fig: Figure, path: Path, formats: Sequence[str], dpi: int) -> float:
+def save_figure(fig: Figure, path: Path, formats: Sequence[str], dpi: int) -> float:
     """Write ``path`` in every format (its suffix replaced), at ``dpi`` for rasters; returns
     the figure's width in inches (what a page should show it at, whatever the dpi)."""
     FigureCanvasAgg(fig)
@@ -217,7 +219,7 @@ def _panel_width(models: Sequence[str]) -> float:
 
 def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: dict[str, str],
                  title: str, ylabel: str, path: Path, formats: Sequence[str] = ("png",),
-                 dpi: int = PRINT_DPI) -> float:
+                 dpi: int = PRINT_DPI, letters: Sequence[str] | None = None) -> float:
     """Write one box plot of a metric by model.
 
     Parameters
@@ -236,6 +238,9 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
         ``png``, ``pdf``, ``svg``.
     dpi : int
         Resolution of raster formats, dots per inch.
+    letters : sequence of str, optional
+        The compact letter display, one entry per model, written above its box (none when
+        every model shares one letter: nothing differs).
 
     Returns
     -------
@@ -248,9 +253,14 @@ def plot_overall(samples: Sequence[np.ndarray], models: Sequence[str], colors: d
     ax = fig.add_axes((_LEFT / width, _BOTTOM / height, ax_w / width,
                        (_PANEL_H + 0.3) / height))
     draw_boxes(ax, [("", samples)], models, [colors[m] for m in models], _limits(samples), 0.0)
-    ax.set_ylabel(ylabel, fontsize=8)
-    ax.set_title(title, fontsize=8, y=1.0)
-    return _save(fig, path, formats, dpi)
+    if letters is not None and len(set(letters)) > 1:
+        for i, text in enumerate(letters, start=1):
+            ax.text(i, 1.01, text, transform=ax.get_xaxis_transform(), ha="center",
+                    va="bottom", fontsize=7.5, fontweight="bold")
+    ax.set_ylabel(textwrap.fill(ylabel, 34), fontsize=8)  # long names: two lines
+    ax.set_title(title, fontsize=8, y=1.0 if letters is None or len(set(letters)) < 2
+                 else 1.07)
+    return save_figure(fig, path, formats, dpi)
 
 
 def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: Sequence[str],
@@ -288,6 +298,6 @@ def plot_by_factor(panels: Sequence[tuple[str, Sequence[np.ndarray]]], models: S
         bottom = height - _TOP - (r + 1) * _PANEL_H - r * _HGAP
         ax = fig.add_axes((_LEFT / width, bottom / height, row_w / width, _PANEL_H / height))
         draw_boxes(ax, row, models, face, ylim, gap)
-        ax.set_ylabel(ylabel, fontsize=8)
+        ax.set_ylabel(textwrap.fill(ylabel, 34), fontsize=8)  # long names: two lines
     fig.suptitle(title, fontsize=8.5, y=1 - 0.06 / height, va="top")
-    return _save(fig, path, formats, dpi)
+    return save_figure(fig, path, formats, dpi)

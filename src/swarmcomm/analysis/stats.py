@@ -1,4 +1,8 @@
-"""Statistics of a results table: descriptives, one-way ANOVA, Fisher's LSD, two-way ANOVA.
+"""Statistics of a results table: descriptives, one-way ANOVA, two-way ANOVA.
+
+Pairwise comparisons are in :mod:`~swarmcomm.analysis.posthoc`, the rank tests in
+:mod:`~swarmcomm.analysis.nonparametric` and the checks of the ANOVA's assumptions in
+:mod:`~swarmcomm.analysis.assumptions`.
 
 Every function here takes plain arrays (or a small frame) and returns numbers or a
 :class:`pandas.DataFrame`; none of them reads or writes files. Degenerate inputs (a single
@@ -12,7 +16,6 @@ import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from itertools import combinations
 
 import numpy as np
 import pandas as pd
@@ -31,8 +34,6 @@ __all__ = [
     "MAX_FACTOR_LEVELS",
     "OneWayResult",
     "one_way_anova",
-    "lsd_pair",
-    "lsd_pairwise",
     "two_way_anova",
     "describe_by_model",
     "detect_factors",
@@ -167,7 +168,8 @@ def one_way_anova(values: np.ndarray, groups: np.ndarray) -> OneWayResult:
     Returns
     -------
     OneWayResult
-        Equal to :func:`scipy.stats.f_oneway` where that is defined. With fewer than two
+        F and p from :func:`scipy.stats.f_oneway`; eta squared and the pooled error term
+        (Fisher's LSD's denominator) from the sums of squares. With fewer than two
         groups, no residual degrees of freedom or zero within-group variance, ``F`` and ``p``
         are NaN (and ``mse`` too where it is undefined).
     """
@@ -190,77 +192,11 @@ def one_way_anova(values: np.ndarray, groups: np.ndarray) -> OneWayResult:
     tiny = n * (1e-12 * float(np.max(np.abs(y)))) ** 2
     if k < 2 or df_w <= 0 or ss_within <= tiny:
         return OneWayResult(math.nan, df_b, df_w, math.nan, eta_sq, mse, n, k)
-    f = (ss_between / df_b) / mse
-    p = float(sps.f.sf(f, df_b, df_w))
-    return OneWayResult(float(f), df_b, df_w, p, eta_sq, float(mse), n, k)
-
-
-def lsd_pair(mean_a: float, n_a: float, mean_b: float, n_b: float, mse: float,
-             df_within: float) -> tuple[float, float]:
-    """Fisher's LSD t test of two group means on a pooled error term.
-
-    ``t = (mean_a - mean_b) / sqrt(mse * (1 / n_a + 1 / n_b))`` with ``df_within`` degrees of
-    freedom, two-sided.
-
-    Parameters
-    ----------
-    mean_a, mean_b : float
-        Group means.
-    n_a, n_b : float
-        Group sizes.
-    mse : float
-        Pooled error mean square of the one-way ANOVA.
-    df_within : float
-        Its degrees of freedom.
-
-    Returns
-    -------
-    (t, p) : tuple of float
-        NaN where the error term is zero, NaN or has no degrees of freedom.
-    """
-    if not (mse > 0 and df_within > 0 and n_a > 0 and n_b > 0):
-        return math.nan, math.nan
-    se = math.sqrt(mse * (1.0 / n_a + 1.0 / n_b))
-    t = (mean_a - mean_b) / se
-    return float(t), float(2.0 * sps.t.sf(abs(t), df_within))
-
-
-def lsd_pairwise(values: np.ndarray, groups: np.ndarray, mse: float, df_within: float,
-                 order: Sequence[str] | None = None) -> pd.DataFrame:
-    """Fisher's LSD comparisons of every pair of groups on the ANOVA's pooled error term.
-
-    Parameters
-    ----------
-    values : array_like of float, shape (n,)
-        Observations (finite).
-    groups : array_like of str, shape (n,)
-        Group label of each observation.
-    mse, df_within : float
-        Pooled error mean square and its degrees of freedom (from :func:`one_way_anova`).
-    order : sequence of str, optional
-        Order of the groups; pairs are (earlier, later). Default: :func:`ordered_models`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per pair: ``model_a, model_b, mean_a, mean_b, n_a, n_b, diff`` (mean_a -
-        mean_b), ``se, t, df, p``.
-    """
-    y = np.asarray(values, dtype=float)
-    g = np.asarray(groups).astype(str)
-    labels, counts, sums = _group_sums(y, g)
-    means = dict(zip(labels.tolist(), (sums / counts).tolist(), strict=True))
-    sizes = dict(zip(labels.tolist(), counts.tolist(), strict=True))
-    names = [m for m in (order if order is not None else ordered_models(labels)) if m in means]
-    rows = []
-    for a, b in combinations(names, 2):
-        t, p = lsd_pair(means[a], sizes[a], means[b], sizes[b], mse, df_within)
-        se = math.sqrt(mse * (1 / sizes[a] + 1 / sizes[b])) if mse > 0 else math.nan
-        rows.append({"model_a": a, "model_b": b, "mean_a": means[a], "mean_b": means[b],
-                     "n_a": int(sizes[a]), "n_b": int(sizes[b]), "diff": means[a] - means[b],
-                     "se": se, "t": t, "df": df_within, "p": p})
-    cols = ["model_a", "model_b", "mean_a", "mean_b", "n_a", "n_b", "diff", "se", "t", "df", "p"]
-    return pd.DataFrame(rows, columns=cols)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = sps.f_oneway(*[y[inverse == i] for i in range(k)])
+    return OneWayResult(float(res.statistic), df_b, df_w, float(res.pvalue), eta_sq,
+                        float(mse), n, k)
 
 
 _TWO_WAY_KEYS: tuple[str, ...] = (

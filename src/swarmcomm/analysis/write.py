@@ -4,22 +4,27 @@ A report is a list of blocks (:class:`Heading`, :class:`Para`, :class:`Table`,
 :class:`Figure`); this module only renders them. Every heading below the title gets an anchor
 (:func:`anchor` of its text), a table of contents follows the title's first paragraphs, a
 table may link a column's cells to anchors, and the HTML page can embed its figures
-(``self_contained``) so that it stands alone.
+(``self_contained``) so that it stands alone. The layout is in Jinja2 templates
+(``templates/report.md.j2``, ``templates/report.html.j2``, the HTML one autoescaped); this
+module turns the blocks into the plain values they show (:func:`view`).
 """
 
 from __future__ import annotations
 
 import base64
-import html
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
+import jinja2
 import pandas as pd
 
-__all__ = ["Block", "Heading", "Para", "Table", "Figure", "Contents", "anchor",
+__all__ = ["Block", "Heading", "Para", "Table", "Figure", "Contents", "anchor", "view",
            "render_markdown", "render_html", "write_report"]
+
+_TEMPLATES = Path(__file__).with_name("templates")
 
 
 @dataclass(frozen=True)
@@ -74,46 +79,15 @@ def _contents(blocks: Sequence[Block]) -> list[tuple[int, str, str]]:
     return [(b.level, b.text, anchor(b.text)) for b in blocks
             if isinstance(b, Heading) and b.level in (2, 3)]
 
-def _md_cell(text: str) -> str:
+def _md_cell(text: object) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
-
-
-def render_markdown(blocks: Sequence[Block]) -> str:
-    """Render report blocks as GitHub-flavoured Markdown."""
-    out: list[str] = []
-    for block in blocks:
-        if isinstance(block, Heading):
-            tag = f'<a id="{anchor(block.text)}"></a>\n' if block.level > 1 else ""
-            out.append(tag + "#" * block.level + " " + block.text)
-        elif isinstance(block, Contents):
-            items = [("  " if level == 3 else "") + f"- [{_md_cell(text)}](#{ref})"
-                     for level, text, ref in _contents(blocks)]
-            out.append("**Contents**\n\n" + "\n".join(items))
-        elif isinstance(block, Para):
-            out.append(block.text)
-        elif isinstance(block, Table):
-            t = block.frame
-            numeric = _numeric_columns(t)
-            links = block.links or {}
-            lines = ["| " + " | ".join(_md_cell(c) for c in t.columns) + " |",
-                     "|" + "|".join("---:" if n else ":---" for n in numeric) + "|"]
-            for i, r in enumerate(t.itertuples(index=False)):
-                cells = []
-                for col, v in zip(t.columns, r, strict=True):
-                    ref = links.get(col, [None] * len(t))[i]
-                    cells.append(f"[{_md_cell(v)}](#{ref})" if ref else _md_cell(v))
-                lines.append("| " + " | ".join(cells) + " |")
-            out.append("\n".join(lines))
-        elif isinstance(block, Figure):
-            out.append(f"![{_md_cell(block.alt)}]({block.path})\n\n*{block.caption}*")
-    return "\n\n".join(out) + "\n"
 
 
 _NUMBER = re.compile(r"^\s*(?:[<>]\s*)?[-+]?(?:\d[\d,]*\.?\d*|\.\d+)(?:e[-+]?\d+)?\s*%?\s*$|"
                      r"^\s*(?:NaN|inf|-inf)\s*$", re.IGNORECASE)
 
 
-def _numeric_columns(frame) -> list[bool]:
+def _numeric_columns(frame: pd.DataFrame) -> list[bool]:
     """Per column, whether every cell reads as a number (right-aligned; text is left)."""
     out = []
     for col in frame.columns:
@@ -124,7 +98,7 @@ def _numeric_columns(frame) -> list[bool]:
 
 _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;font-size:14px}"
         "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #ccc;"
-        "padding:2px 6px;text-align:left}td.n{text-align:right}th{background:#f2f2f2}"
+        "padding:2px 6px;text-align:left}td.n{text-align:right;white-space:nowrap}th{background:#f2f2f2}"
         "figure{display:inline-block;margin:0.5em}figcaption{font-size:12px;color:#444;"
         "max-width:640px}")
 
@@ -135,54 +109,84 @@ def _data_uri(path: Path) -> str:
     return f"data:{kind};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
 
-def render_html(blocks: Sequence[Block], title: str, embed_from: Path | None = None) -> str:
-    """Render report blocks as an HTML page. Figures are linked by their relative paths, or,
-    with ``embed_from`` (the report folder), embedded as data URIs: the page then refers to
-    no other file."""
-    esc = html.escape
-    out = [f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{esc(title)}</title>"
-           f"<style>{_CSS}</style></head><body>"]
+def _tree(blocks: Sequence[Block]) -> list[dict]:
+    """The level-2 headings, each with its level-3 headings as children."""
+    tree: list[dict] = []
+    for level, text, ref in _contents(blocks):
+        item = {"text": text, "anchor": ref, "children": []}
+        if level == 3 and tree:
+            tree[-1]["children"].append(item)
+        else:
+            tree.append(item)
+    return tree
+
+
+def view(blocks: Sequence[Block], embed_from: Path | None = None) -> list[dict]:
+    """The blocks as plain dictionaries for the templates (``kind`` names the block).
+
+    Parameters
+    ----------
+    blocks : sequence of Block
+        The report.
+    embed_from : pathlib.Path, optional
+        The report folder: figures become data URIs (``src``) read from there.
+
+    Returns
+    -------
+    list of dict
+        Per block: ``heading`` (level, text, anchor), ``contents`` (entries: level, text,
+        anchor; tree: level-2 entries with their level-3 children), ``para`` (text), ``table``
+        (columns, numeric per column, rows of cells: text, link, numeric) or ``figure``
+        (path, src, alt, caption, width_px at 96 px per inch).
+    """
+    out: list[dict] = []
     for block in blocks:
         if isinstance(block, Heading):
-            ident = f" id='{anchor(block.text)}'" if block.level > 1 else ""
-            out.append(f"<h{block.level}{ident}>{esc(block.text)}</h{block.level}>")
+            out.append({"kind": "heading", "level": block.level, "text": block.text,
+                        "anchor": anchor(block.text)})
         elif isinstance(block, Contents):
-            items, depth = [], 2
-            for level, text, ref in _contents(blocks):
-                while depth < level:
-                    items.append("<ul>")
-                    depth += 1
-                while depth > level:
-                    items.append("</ul>")
-                    depth -= 1
-                items.append(f"<li><a href='#{ref}'>{esc(text)}</a></li>")
-            items += ["</ul>"] * (depth - 2)
-            out.append("<nav><b>Contents</b><ul>" + "".join(items) + "</ul></nav>")
+            out.append({"kind": "contents", "tree": _tree(blocks), "entries": [
+                {"level": lv, "text": t, "anchor": a} for lv, t, a in _contents(blocks)]})
         elif isinstance(block, Para):
-            out.append(f"<p>{esc(block.text)}</p>")
+            out.append({"kind": "para", "text": block.text})
         elif isinstance(block, Table):
             t = block.frame
             numeric = _numeric_columns(t)
             links = block.links or {}
-            head = "".join(f"<th>{esc(str(c))}</th>" for c in t.columns)
-            rows = []
-            for i, r in enumerate(t.itertuples(index=False)):
-                cells = []
-                for col, v, n in zip(t.columns, r, numeric, strict=True):
-                    ref = links.get(col, [None] * len(t))[i]
-                    text = f"<a href='#{ref}'>{esc(str(v))}</a>" if ref else esc(str(v))
-                    cells.append(f"<td class='n'>{text}</td>" if n else f"<td>{text}</td>")
-                rows.append("<tr>" + "".join(cells) + "</tr>")
-            body = "".join(rows)
-            out.append(f"<table><tr>{head}</tr>{body}</table>")
+            rows = [[{"text": str(v), "numeric": n,
+                      "link": links.get(col, [None] * len(t))[i]}
+                     for col, v, n in zip(t.columns, r, numeric, strict=True)]
+                    for i, r in enumerate(t.itertuples(index=False))]
+            out.append({"kind": "table", "columns": [str(c) for c in t.columns],
+                        "numeric": numeric, "rows": rows})
         elif isinstance(block, Figure):
-            size = (f" style='width:{round(96 * block.width_in)}px'"  # CSS: 96 px per inch
-                    if block.width_in else "")
             src = _data_uri(embed_from / block.path) if embed_from is not None else block.path
-            out.append(f"<figure><img src='{esc(src)}' alt='{esc(block.alt)}'{size}>"
-                       f"<figcaption>{esc(block.caption)}</figcaption></figure>")
-    out.append("</body></html>")
-    return "\n".join(out) + "\n"
+            out.append({"kind": "figure", "path": block.path, "src": src, "alt": block.alt,
+                        "caption": block.caption,
+                        "width_px": round(96 * block.width_in) if block.width_in else None})
+    return out
+
+
+@lru_cache(maxsize=2)
+def _environment(markup: bool) -> jinja2.Environment:
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(_TEMPLATES), autoescape=markup,
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+    env.filters["md"] = _md_cell
+    return env
+
+
+def render_markdown(blocks: Sequence[Block]) -> str:
+    """Render report blocks as GitHub-flavoured Markdown (template ``report.md.j2``)."""
+    text = _environment(False).get_template("report.md.j2").render(blocks=view(blocks))
+    return text.strip("\n") + "\n"
+
+
+def render_html(blocks: Sequence[Block], title: str, embed_from: Path | None = None) -> str:
+    """Render report blocks as an HTML page (template ``report.html.j2``, autoescaped).
+    Figures are linked by their relative paths, or, with ``embed_from`` (the report folder),
+    embedded as data URIs: the page then refers to no other file."""
+    return _environment(True).get_template("report.html.j2").render(
+        blocks=view(blocks, embed_from), title=title, css=_CSS)
 
 
 def write_report(out_dir: Path, blocks: Sequence[Block], tables: dict[str, pd.DataFrame],

@@ -32,6 +32,9 @@ class Metric:
     diagnostic : bool
         Checks the simulation rather than measuring the swarm (OVL): the analysis states its
         extreme instead of comparing models on it.
+    title : str
+        Its full name in a few words (``"agents within reach"``), for figure axes; the name
+        when empty.
     """
 
     name: str
@@ -39,6 +42,7 @@ class Metric:
     unit: str = ""
     higher_is_better: bool | None = None
     diagnostic: bool = False
+    title: str = ""
 
     @property
     def label(self) -> str:
@@ -49,17 +53,20 @@ class Metric:
 #: Recorded for every task (graph metrics and order parameters are per-iteration series).
 COMMON: tuple[Metric, ...] = (
     Metric("NCC", "number of weakly connected components, averaged over iterations",
-           "components", False),
+           "components", False, title="connected components"),
     Metric("SCC", "mean local clustering coefficient (undirected; degree < 2 counts 0), "
-           "averaged", "fraction"),
+           "averaged", "fraction", title="clustering coefficient"),
     Metric("D", "percent increase of the mean pairwise agent distance, first to last iteration",
-           "%", True),
-    Metric("I", "percent of agents whose N_i is empty, averaged", "%", False),
-    Metric("POL", "polarisation |mean unit heading|, averaged", "fraction"),
+           "%", True, title="dispersion increase"),
+    Metric("I", "percent of agents whose N_i is empty, averaged", "%", False, title="isolated agents"),
+    Metric("POL", "polarisation |mean unit heading|, averaged", "fraction",
+           title="polarisation"),
     Metric("MIL", "milling |mean over agents of unit(p_i - centroid) x h_i|, averaged",
-           "fraction"),
-    Metric("DEG", "mean out-degree |N_i| (links per agent), averaged", "links"),
+           "fraction", title="milling"),
+    Metric("DEG", "mean out-degree |N_i| (links per agent), averaged", "links",
+           title="mean degree"),
     Metric("OVL", "deepest overlap of two bodies (or a body and a wall or solid) left after "
            "contact resolution in the trial (0 with rigid bodies; without them, how deep "
-           "bodies interpenetrate)", "px", None, diagnostic=True),
+           "bodies interpenetrate)", "px", None, diagnostic=True,
+           title="deepest overlap"),
 )

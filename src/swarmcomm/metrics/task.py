@@ -13,11 +13,13 @@ from swarmcomm.metrics.base import Metric
 
 #: Metrics shared by several tasks (each task lists the ones it records in ``Task.metrics``).
 PR = Metric("PR", "percent of agents within the reach radius of the goal / rally point at the "
-            "end", "%", True)
+            "end", "%", True, title="agents within reach")
 PR_EVER = Metric("PR_ever", "percent of agents that were within the reach radius of the goal / "
-                 "rally point at least once", "%", True)
+                 "rally point at least once", "%", True,
+                 title="agents ever within reach")
 DINF = Metric("DINF", "fraction of uninformed agents linked (either direction) to an informed "
-              "agent, averaged over iterations that have both", "fraction", True)
+              "agent, averaged over iterations that have both", "fraction", True,
+              title="uninformed linked to informed")
 
 
 @njit(cache=True)

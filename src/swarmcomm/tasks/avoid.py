@@ -54,7 +54,8 @@ class Avoid(Task):
     default_steps = 200
     order = 5
     metrics = (Metric("CAUGHT", "percent of agents that ever touched the predator's body "
-                      "(contact, within 5% of the body radius)", "%", False),)
+                      "(contact, within 5% of the body radius)", "%", False,
+                      title="agents caught"),)
     primary = "D"
     description = "avoid a predator crossing the swarm"
 

@@ -62,11 +62,11 @@ class Follow(Task):
     order = 6
     metrics = (
         Metric("ASTK", "iterations with the leader in N_i, averaged over agents", "iterations",
-               True),
+               True, title="time tracking the leader"),
         Metric("SSTK", "iterations in which at least one agent has the leader in N_i",
-               "iterations", True),
+               "iterations", True, title="time the leader is tracked"),
         Metric("INF", "fraction of agents that at least once had a directed path of links to "
-               "the leader", "fraction", True),
+               "the leader", "fraction", True, title="agents ever reaching the leader"),
     )
     primary = "SSTK"
     description = "follow a wandering leader"

@@ -117,8 +117,10 @@ class Goal(Task):
     order = 2
     metrics = (PR, PR_EVER,
                Metric("L", "iterations from the first informed agent to all informed (trial "
-                      "length if never)", "iterations", False),
-               DINF, Metric("INFORMED", "percent of agents informed at the end", "%", True))
+                      "length if never)", "iterations", False,
+                      title="time to inform all"),
+               DINF, Metric("INFORMED", "percent of agents informed at the end", "%", True,
+                                  title="agents informed"))
     primary = "PR"
     description = "search for a goal; information spreads along links"
     sheet_steps = 300

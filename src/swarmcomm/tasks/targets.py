@@ -47,7 +47,8 @@ class Targets(Task):
     Params = TargetsParams
     default_steps = 1000
     order = 1
-    metrics = (Metric("PF", "percent of targets discovered by the end", "%", True),)
+    metrics = (Metric("PF", "percent of targets discovered by the end", "%", True,
+                      title="targets found"),)
     primary = "PF"
     sheet_steps = 300
     description = "search for multiple targets among obstacles"

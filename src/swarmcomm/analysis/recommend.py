@@ -1,0 +1,117 @@
+"""The recommendation: per task, the best model on its primary metric, the runner-up and the
+test of their difference, by the chosen post-hoc method and by the rank tests beside it.
+
+The parametric conclusion ranks the models by their means and tests the best against the
+runner-up with the ``--posthoc`` method (Fisher's LSD by default, protected by the omnibus F).
+The non-parametric one ranks them by mean rank and tests the same way with Dunn's test,
+protected by Kruskal-Wallis. Where the two differ (another best model, or a difference
+significant by one and not the other) the table says so: a reader then knows that the choice
+rests on the normal-theory assumptions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import pandas as pd
+
+from swarmcomm.analysis.context import Context, MetricResult, significant
+from swarmcomm.analysis.format import fmt, table
+from swarmcomm.analysis.posthoc import POSTHOC_NAMES
+from swarmcomm.analysis.stats import higher_is_better, primary_metrics
+from swarmcomm.analysis.write import Block, Heading, Para, Table, anchor
+
+__all__ = ["recommendations"]
+
+
+def _pair(pairs: pd.DataFrame, a: str, b: str) -> tuple[pd.Series | None, float]:
+    """The row comparing a and b, and +1 if it is (a, b), -1 if (b, a)."""
+    hit = pairs[(pairs["model_a"] == a) & (pairs["model_b"] == b)]
+    if len(hit):
+        return hit.iloc[0], 1.0
+    hit = pairs[(pairs["model_a"] == b) & (pairs["model_b"] == a)]
+    return (hit.iloc[0], -1.0) if len(hit) else (None, 1.0)
+
+
+def _recommend(task: str, metric: str, res: MetricResult, ctx: Context) -> dict:
+    """Best model, runner-up and their tests, parametric and by ranks."""
+    desc, aov = res.desc, res.aov
+    up = higher_is_better(metric)
+    ranked = desc.sort_values("mean", ascending=not up, kind="stable").reset_index(drop=True)
+    best = ranked.iloc[0]
+    omnibus = significant(aov.p, ctx.alpha)
+    row = {"task": task, "metric": metric, "posthoc": ctx.posthoc, "best": best["model"],
+           "best_mean": best["mean"], "best_n": int(best["n"]), "runner_up": None,
+           "runner_up_mean": math.nan, "runner_up_n": 0, "diff": math.nan, "stat": math.nan,
+           "df": math.nan, "p": math.nan, "omnibus_F": aov.F, "omnibus_p": aov.p,
+           "omnibus_significant": omnibus, "significant": False, "rank_best": None,
+           "rank_runner_up": None, "kruskal_p": res.kruskal.p, "dunn_p": math.nan,
+           "rank_significant": False, "agree": True}
+    if len(ranked) < 2:
+        return row | {"rank_best": best["model"], "note": "a single model: nothing to compare"}
+    second = ranked.iloc[1]
+    pair, sign = _pair(res.pairs, best["model"], second["model"])
+    p = float(pair["p"]) if pair is not None else math.nan
+    row.update(runner_up=second["model"], runner_up_mean=second["mean"],
+               runner_up_n=int(second["n"]), diff=best["mean"] - second["mean"],
+               stat=sign * float(pair["stat"]) if pair is not None else math.nan,
+               df=float(pair["df"]) if pair is not None else math.nan, p=p)
+    protected = ctx.posthoc != "lsd" or omnibus
+    row["significant"] = protected and significant(p, ctx.alpha)
+    by_rank = desc.sort_values("mean_rank", ascending=not up, kind="stable")["model"].tolist()
+    dunn_pair, _ = _pair(res.dunn, by_rank[0], by_rank[1])
+    dunn_p = float(dunn_pair["p"]) if dunn_pair is not None else math.nan
+    rank_sig = significant(res.kruskal.p, ctx.alpha) and significant(dunn_p, ctx.alpha)
+    agree = by_rank[0] == best["model"] and rank_sig == row["significant"]
+    row.update(rank_best=by_rank[0], rank_runner_up=by_rank[1], dunn_p=dunn_p,
+               rank_significant=rank_sig, agree=agree)
+    notes = []
+    if ctx.posthoc == "lsd" and not omnibus:
+        notes.append(f"omnibus F not significant at alpha = {fmt(ctx.alpha)}: unprotected LSD"
+                     if math.isfinite(aov.F) else
+                     "omnibus F undefined (zero variance or no residual df)")
+    if by_rank[0] != best["model"]:
+        notes.append(f"rank tests differ: {by_rank[0]} is best by mean rank")
+    elif rank_sig != row["significant"]:
+        notes.append("rank tests differ: the difference is "
+                     + ("significant" if rank_sig else "not significant") + " by Kruskal-Wallis "
+                     "and Dunn")
+    return row | {"note": "; ".join(notes)}
+
+
+def recommendations(tasks: Sequence[str], ctx: Context) -> list[Block]:
+    """The recommendation section: its table (also ``tables/recommendation.csv``) and the
+    tasks it cannot rank."""
+    skipped = []
+    primary = primary_metrics()
+    for task in tasks:
+        metric = primary.get(task)
+        if metric is None or (task, metric) not in ctx.results:
+            skipped.append(task if metric is None else f"{task} ({metric} not recorded)")
+            continue
+        ctx.add("recommendation", _recommend(task, metric, ctx.results[(task, metric)], ctx))
+    rec = ctx.frame("recommendation")
+    name = POSTHOC_NAMES[ctx.posthoc]
+    protection = (" The LSD p-value is given even when the omnibus F test is not significant; "
+                  "the note flags it." if ctx.posthoc == "lsd" else "")
+    blocks: list[Block] = [Heading(2, "Recommendation"), Para(
+        "Per task, the best model on its primary metric (higher is better, lower for a metric "
+        f"declared so), the runner-up and the test of their difference by {name}.{protection} "
+        "Beside it, the rank tests' conclusion: the best model by mean rank and Dunn's test "
+        "against the next, after Kruskal-Wallis; 'agree' says whether both name the same best "
+        "model with the same verdict.")]
+    if not rec.empty:
+        frame = table(rec, {"task": "task", "metric": "metric", "best": "best",
+                            "best_mean": "best mean", "runner_up": "runner-up",
+                            "runner_up_mean": "runner-up mean", "diff": "difference",
+                            "p": "p", "significant": "significant", "rank_best": "best by rank",
+                            "dunn_p": "Dunn p", "agree": "agree", "note": "note"}).frame
+        # Each row links to its task's section and to the section of its primary metric.
+        blocks.append(Table(frame, links={
+            "task": [anchor(f"Task: {t}") for t in rec["task"]],
+            "metric": [anchor(f"{t}: {m}") for t, m in zip(rec["task"], rec["metric"],
+                                                           strict=True)]}))
+    if skipped:
+        blocks.append(Para(f"Not ranked (no primary metric): {', '.join(skipped)}."))
+    return blocks
