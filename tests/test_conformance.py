@@ -7,7 +7,9 @@ from swarmcomm.comm.base import MODELS, CommModel
 from swarmcomm.metrics.base import Metric
 from swarmcomm.tasks.base import TASKS, register
 from swarmcomm.tasks.flock import Flock
-from swarmcomm.testing import check_comm_model, check_task
+from swarmcomm.metrics.base import METRICS, TrialMetric, register_metric
+from swarmcomm.metrics.dispersion import mean_pairwise_distance
+from swarmcomm.testing import check_comm_model, check_metric, check_task
 from tests.reference.brute import metric_ref, topological_ref, visual_ref
 
 REFERENCES = {
@@ -27,6 +29,59 @@ def test_every_model_conforms(name):
 @pytest.mark.parametrize("name", TASKS.names())
 def test_every_task_conforms(name):
     check_task(type(TASKS.get(name)))
+
+
+def _dispersion_ref(pos, head, frames):
+    first = mean_pairwise_distance(frames[0].pos[None])[0]
+    last = mean_pairwise_distance(pos[None])[0]
+    return 100.0 * (last - first) / first if first > 0 else 0.0
+
+
+METRIC_REFERENCES = {"D": _dispersion_ref}
+
+
+@pytest.mark.parametrize("name", METRICS.names())
+def test_every_metric_plugin_conforms(name):
+    check_metric(type(METRICS.get(name)), reference=METRIC_REFERENCES.get(name))
+
+
+def test_broken_metric_plugins_fail_with_a_clear_message():
+    class Unregistered(TrialMetric):
+        name = "unregistered-test"
+        definition = "never registered"
+
+        def finish(self, state, pos, head):
+            return np.zeros(pos.shape[0])
+
+    with pytest.raises(AssertionError, match="is not the registered metric"):
+        check_metric(Unregistered)
+
+    @register_metric
+    class Noisy(TrialMetric):
+        name = "noisy-test"
+        definition = "a fresh random number per call"
+
+        def finish(self, state, pos, head):
+            return np.random.default_rng().random(pos.shape[0])
+
+    @register_metric
+    class Batchy(TrialMetric):
+        name = "batchy-test"
+        definition = "depends on the batch size"
+
+        def finish(self, state, pos, head):
+            return np.full(pos.shape[0], float(pos.shape[0]))
+
+    try:
+        with pytest.raises(AssertionError, match="Noisy: not deterministic"):
+            check_metric(Noisy)
+        with pytest.raises(AssertionError, match="Batchy: a trial alone"):
+            check_metric(Batchy)
+        with pytest.raises(AssertionError, match="differs from the reference"):
+            check_metric(type(METRICS.get("D")), reference=lambda p, h, f: 1.0)
+    finally:
+        METRICS.remove("noisy-test")
+        METRICS.remove("batchy-test")
 
 
 class Jittery(CommModel):

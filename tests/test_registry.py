@@ -103,3 +103,27 @@ def test_duplicate_names_are_refused():
 def test_unknown_plugin_module_is_a_config_error():
     with pytest.raises(ConfigError, match="no_such_plugin_module"):
         load_plugins(["no_such_plugin_module"])
+
+
+def test_metric_plugins_by_entry_point_and_registered_first(tmp_path):
+    from tests.metrics.test_metric_plugins import PEAK
+
+    (tmp_path / "peakplugin.py").write_text(PEAK)
+    out = run_python('''
+        import peakplugin  # registers before swarmcomm has loaded the built-in metrics
+        from swarmcomm.metrics.base import METRICS
+        print(METRICS.names())
+    ''', tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "['D', 'PEAKDEG']"
+    (tmp_path / "peakplugin.py").rename(tmp_path / "peakdist.py")
+    dist = tmp_path / "peakdist-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: peakdist\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[swarmcomm.metrics]\nPEAKDEG = peakdist:PeakDegree\n")
+    out = run_python('''
+        from swarmcomm.tasks.base import metric_catalog
+        print("PEAKDEG" in metric_catalog(), metric_catalog()["PEAKDEG"].unit)
+    ''', tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "True links"

@@ -9,7 +9,8 @@ Order of one iteration t (all from the state at t, synchronous):
 
 1. neighbour graph N_i(t) from the communication model, then link faults;
 2. graph metrics of the iteration (every ``metric_stride`` iterations);
-3. task events (discovery, information spread, stickiness ...);
+3. task events (discovery, information spread, stickiness ...), then the metric plugins'
+   ``observe`` (:class:`swarmcomm.metrics.base.TrialMetric`);
 4. task force, swarming, environment, noise, turn limit, motion -> state at t + 1;
 5. motion of task entities (predator, leader);
 6. contact: overlapping bodies are separated (rigid bodies, docs/model.md section 2).
@@ -25,7 +26,6 @@ from typing import Any
 
 import numpy as np
 from numba.core import event as numba_event
-from scipy.spatial.distance import pdist
 
 from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
 from swarmcomm.config import TrialConfig
@@ -36,6 +36,7 @@ from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
 from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
 from swarmcomm.kernels.rng import trial_generator, trial_key
+from swarmcomm.metrics.base import metric_plugins
 from swarmcomm.metrics.order import order_parameters
 from swarmcomm.provenance import versions
 from swarmcomm.tasks.base import get_task
@@ -140,13 +141,6 @@ def solid_disks(task, ts, body_radius: float) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([occ.reshape(len(xy), -1, 3), disks], axis=1))
 
 
-def mean_pairwise_distance(pos: np.ndarray) -> np.ndarray:
-    """Mean distance over all agent pairs, per trial: [B, N, 2] -> [B] (0 when N < 2)."""
-    if pos.shape[1] < 2:
-        return np.zeros(pos.shape[0])
-    return np.array([pdist(p).mean() for p in pos])
-
-
 def simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequence], *,
                    record: Sequence[int] | None = None) -> list[TrialResult]:
     """Run B trials of one configuration, one per seed, stepping them together.
@@ -233,7 +227,9 @@ def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequen
                       s.body_radius, sweeps, CONTACT_TOL, overlap)
 
     contact()
-    d_first = mean_pairwise_distance(pos)
+    plugins = metric_plugins(cfg.task)
+    states = [m.start(cfg, pos, head) for m in plugins]
+    watching = [(m, st) for m, st in zip(plugins, states, strict=True) if m.observes()]
 
     def snapshot(t: int) -> None:
         occ = task.occluders(ts)
@@ -275,6 +271,8 @@ def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequen
         if t in recorded:
             snapshot(t)
         task.observe(ts, t, pos, head, graph)
+        for m, st in watching:
+            m.observe(st, t, pos, head, graph)
         f = task.force(ts, pos, head, graph)
         advance_batch(pos, head, graph.indptr, graph.indices, zero_force if f is None else f,
                       ts.obstacles, keys, t, a.width, a.height, s.body_radius, s.speed,
@@ -285,11 +283,9 @@ def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequen
         task.move(ts, t)
         contact()
 
-    d_last = mean_pairwise_distance(pos)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dispersion = np.where(d_first > 0, 100.0 * (d_last - d_first) / d_first, 0.0)
     common = {k: series[k].mean(1) for k in SERIES}
-    common["D"] = dispersion
+    for m, st in zip(plugins, states, strict=True):
+        common[m.name] = np.asarray(m.finish(st, pos, head), dtype=float).reshape(n_b)
     common["OVL"] = overlap
     common.update(task.finish(ts, pos, head))
     wall = max(time.perf_counter() - start - clock.seconds, 0.0) / n_b

@@ -2,7 +2,7 @@
 
 Run them in your plugin's test suite::
 
-    from swarmcomm.testing import check_comm_model, check_task
+    from swarmcomm.testing import check_comm_model, check_metric, check_task
 
     def test_my_model():
         check_comm_model(MyModel, reference=my_brute_force)   # reference is optional
@@ -10,9 +10,12 @@ Run them in your plugin's test suite::
     def test_my_task():
         check_task(MyTask)
 
+    def test_my_metric():
+        check_metric(MyMetric, reference=my_plain_function)   # reference is optional
+
 Each raises :class:`AssertionError` with a message naming the class and what is wrong; it
-returns None when the plugin conforms. The built-in models and tasks pass them in swarmcomm's
-own test suite.
+returns None when the plugin conforms. The built-in models, tasks and metric plugins pass them in
+swarmcomm's own test suite.
 """
 
 from __future__ import annotations
@@ -27,10 +30,10 @@ from pydantic import BaseModel
 
 from swarmcomm.comm.base import CommModel, CommParams, Graph, Scene
 from swarmcomm.glyphs import Disk, Marker, Ring, Tint
-from swarmcomm.metrics.base import COMMON, Metric
+from swarmcomm.metrics.base import COMMON, METRICS, Metric, TrialMetric, metric_plugins
 from swarmcomm.tasks.base import Task
 
-__all__ = ["check_comm_model", "check_task", "random_scene"]
+__all__ = ["check_comm_model", "check_task", "check_metric", "random_scene"]
 
 #: A reference: (positions [M, 2], headings [M], n_agents, occluders [K, 3], params) ->
 #: adjacency [n_agents, M] bool, A[i, j] = j in N_i.
@@ -154,12 +157,13 @@ def check_task(cls: type[Task], *, model: str = "metric", N: int = 16, steps: in
     if not all(isinstance(m, Metric) for m in cls.metrics):
         raise _fail(cls, "metrics must be a tuple of swarmcomm.metrics.base.Metric")
     own = [m.name for m in cls.metrics]
-    common = {m.name for m in COMMON}
+    common = {m.name for m in COMMON} | {m.name for m in metric_plugins()}
     if len(set(own)) != len(own) or set(own) & common:
         raise _fail(cls, f"metric names must be distinct and not those of every trial "
                     f"({sorted(common)}), got {own}")
     if cls.primary is not None:
-        declared = {m.name: m for m in (*cls.metrics, *COMMON)}
+        declared = {m.name: m for m in (*cls.metrics, *COMMON)} | {
+            m.name: m.declaration for m in metric_plugins(cls.name)}
         if cls.primary not in declared:
             raise _fail(cls, f"primary metric {cls.primary!r} is not declared in metrics")
         if declared[cls.primary].higher_is_better is None:
@@ -206,3 +210,67 @@ def check_task(cls: type[Task], *, model: str = "metric", N: int = 16, steps: in
 def _same(a: dict[str, float], b: dict[str, float]) -> bool:
     return a.keys() == b.keys() and all(
         (x == y) or (math.isnan(x) and math.isnan(y)) for x, y in ((a[k], b[k]) for k in a))
+
+
+#: A metric reference: (final positions [N, 2], final headings [N], the trial's recorded
+#: frames) -> the metric's value, computed the plain way.
+MetricReference = Callable[[np.ndarray, np.ndarray, list], float]
+
+
+def check_metric(cls: type[TrialMetric], reference: MetricReference | None = None, *,
+                 task: str | None = None, model: str = "metric", N: int = 16,
+                 steps: int = 12) -> None:
+    """Check a metric plugin against the contract of :class:`~swarmcomm.metrics.base.TrialMetric`.
+
+    Checks its declaration (a registered name not used by another metric, a definition, a
+    unit, a direction of True, False or None, ``tasks`` naming registered tasks); then, on
+    short trials of ``task`` (default: its first task, else ``flock``): a finite value per
+    trial, the same numbers on a second run (determinism) and for a trial alone as in a batch
+    (batch independence), and, with ``reference``, agreement with the author's plain
+    computation from the final state and every recorded frame (to 1e-9, relative).
+    """
+    from swarmcomm.configure import make_config
+    from swarmcomm.simulate import simulate_batch
+    from swarmcomm.tasks.base import TASKS, metric_catalog
+
+    if not isinstance(cls, type) or not issubclass(cls, TrialMetric):
+        raise AssertionError(f"{cls!r} is not a subclass of swarmcomm.metrics.TrialMetric")
+    if not isinstance(cls.name, str) or not cls.name:
+        raise _fail(cls, "has no name (a non-empty str class attribute)")
+    if cls.name not in METRICS or type(METRICS.get(cls.name)) is not cls:
+        raise _fail(cls, f"is not the registered metric {cls.name!r} (decorate it with "
+                    "@swarmcomm.metrics.register_metric)")
+    if metric_catalog().get(cls.name) != METRICS.get(cls.name).declaration:
+        raise _fail(cls, f"the name {cls.name!r} is already declared by a task or the graph "
+                    "metrics")
+    if not isinstance(cls.definition, str) or not cls.definition:
+        raise _fail(cls, "has no definition (one sentence)")
+    if not isinstance(cls.unit, str):
+        raise _fail(cls, f"unit must be a str, got {cls.unit!r}")
+    if cls.higher_is_better not in (True, False, None):
+        raise _fail(cls, f"higher_is_better must be True, False or None, got "
+                    f"{cls.higher_is_better!r}")
+    if not isinstance(cls.tasks, tuple) or any(t not in TASKS for t in cls.tasks):
+        raise _fail(cls, f"tasks must be a tuple of registered task names, got {cls.tasks!r}")
+    task = task or (cls.tasks[0] if cls.tasks else "flock")
+    cfg = make_config(task, model=model, N=N, steps=steps)
+    seeds = [21, 22, 23]
+    frames = list(range(steps + 1))
+    batch = simulate_batch(cfg, seeds, record=frames if reference is not None else None)
+    values = [r.metrics.get(cls.name) for r in batch]
+    if any(v is None for v in values):
+        raise _fail(cls, f"is not recorded for task {task!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise _fail(cls, f"finish returned non-finite values {values}")
+    again = simulate_batch(cfg, seeds)
+    if [r.metrics[cls.name] for r in again] != values:
+        raise _fail(cls, "not deterministic: the same seeds gave other values")
+    alone = simulate_batch(cfg, seeds[1:2])[0].metrics[cls.name]
+    if alone != values[1]:
+        raise _fail(cls, "a trial alone gives another value than in its batch (state must be "
+                    "per trial)")
+    if reference is not None:
+        for r, v in zip(batch, values, strict=True):
+            want = float(reference(r.pos, r.head, r.frames))
+            if not math.isclose(v, want, rel_tol=1e-9, abs_tol=1e-12):
+                raise _fail(cls, f"differs from the reference: {v!r} != {want!r}")

@@ -49,6 +49,7 @@ from swarmcomm.campaign.work import (
     run_batch,
 )
 from swarmcomm.config import ConfigError
+from swarmcomm.metrics.base import metric_plugins
 from swarmcomm.provenance import code_fingerprint
 from swarmcomm.registry import load_plugins
 
@@ -352,11 +353,13 @@ def _other_code(result: BatchResult) -> str:
 
 
 def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...]) -> None:
-    """Refuse, before anything is written, a campaign whose workers lack one of its models or
-    tasks (a model defined in a notebook or a script's ``__main__`` exists only there)."""
+    """Refuse, before anything is written, a campaign whose workers lack one of its models,
+    tasks or metric plugins (one defined in a notebook or a script's ``__main__`` exists only
+    there: its column would be missing from the workers' results)."""
     models = sorted({m.model for m in campaign.models})
     tasks = sorted({d.task for d in campaign.tasks})
-    for where, got in backend.probe(plugins, models, tasks).items():
+    metrics = sorted({m.name for t in tasks for m in metric_plugins(t)})
+    for where, got in backend.probe(plugins, models, tasks, metrics).items():
         if got.get("fingerprint") != code_fingerprint():
             raise ConfigError(f"{where} runs other code than this driver (code fingerprint "
                               f"{got.get('fingerprint')}, the driver's {code_fingerprint()}): "

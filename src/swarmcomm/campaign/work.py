@@ -55,12 +55,13 @@ class BatchResult:
     worker: str
 
 
-def probe_worker(plugins: Sequence[str], models: Sequence[str],
-                 tasks: Sequence[str]) -> dict[str, Any]:
-    """What a worker knows: its swarmcomm version, and the models and tasks it lacks after
-    importing ``plugins`` (``error`` when a plugin cannot be imported there)."""
+def probe_worker(plugins: Sequence[str], models: Sequence[str], tasks: Sequence[str],
+                 metrics: Sequence[str] = ()) -> dict[str, Any]:
+    """What a worker knows: its swarmcomm version, and the models, tasks and metric plugins it
+    lacks after importing ``plugins`` (``error`` when a plugin cannot be imported there)."""
     import swarmcomm
     from swarmcomm.comm.base import MODELS
+    from swarmcomm.metrics.base import METRICS
     from swarmcomm.tasks.base import TASKS
 
     out: dict[str, Any] = {"version": swarmcomm.__version__, "error": "", "missing": [],
@@ -71,7 +72,8 @@ def probe_worker(plugins: Sequence[str], models: Sequence[str],
         out["error"] = str(err)
         return out
     out["missing"] = ([f"communication model {m!r}" for m in models if m not in MODELS]
-                      + [f"task {t!r}" for t in tasks if t not in TASKS])
+                      + [f"task {t!r}" for t in tasks if t not in TASKS]
+                      + [f"metric {m!r}" for m in metrics if m not in METRICS])
     return out
 
 

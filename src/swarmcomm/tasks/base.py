@@ -57,7 +57,7 @@ from pydantic import BaseModel, ConfigDict
 from swarmcomm.comm.base import Graph
 from swarmcomm.config import TrialConfig
 from swarmcomm.glyphs import Glyph
-from swarmcomm.metrics.base import COMMON, Metric
+from swarmcomm.metrics.base import COMMON, Metric, metric_plugins
 from swarmcomm.registry import Registry
 from swarmcomm.world import place_disks, place_in_disk
 
@@ -179,12 +179,15 @@ def task_order(tasks: Any) -> list[str]:
 
 def metric_catalog() -> dict[str, Metric]:
     """Every declared metric, name -> :class:`Metric`: each registered task's own metrics in
-    the order of the tasks' names and declarations, then those of every trial (the first
-    declaration of a name wins)."""
+    the order of the tasks' names and declarations, then the metric plugins' (by name), then
+    the graph metrics and order parameters of every trial (the first declaration of a name
+    wins)."""
     out: dict[str, Metric] = {}
     for task in names():
         for m in get_task(task).metrics:
             out.setdefault(m.name, m)
+    for plugin in metric_plugins():
+        out.setdefault(plugin.name, plugin.declaration)
     for m in COMMON:
         out.setdefault(m.name, m)
     return out
