@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 from swarmcomm.comm.base import MODELS, CommModel
-from swarmcomm.metrics.base import Metric
+from swarmcomm.metrics.base import METRICS, Metric, TrialMetric, register_metric
+from swarmcomm.metrics.dispersion import mean_pairwise_distance
 from swarmcomm.tasks.base import TASKS, register
 from swarmcomm.tasks.flock import Flock
-from swarmcomm.metrics.base import METRICS, TrialMetric, register_metric
-from swarmcomm.metrics.dispersion import mean_pairwise_distance
 from swarmcomm.testing import check_comm_model, check_metric, check_task
 from tests.reference.brute import metric_ref, topological_ref, visual_ref
 
