@@ -157,7 +157,7 @@ SIMULATE_EXAMPLES = """examples:
   swarmcomm simulate --model visual --N 200 --steps 1000 --seed 1 --json
   swarmcomm simulate targets --model topological --n-top 5 --N 100 --N-o 6 --seed 3
   swarmcomm simulate follow --model visual --N 50 --render follow.gif
-  swarmcomm simulate goal --save goal.parquet
+  swarmcomm simulate goal --save goal.parquet     # or goal.nc (NetCDF)
   swarmcomm simulate rally --p-i 0.24 --g 4 --swarming priority
 """
 
@@ -178,8 +178,8 @@ def _add_simulate(sub) -> None:
     p.add_argument("--render", metavar="FILE", help="draw the trial: .png (one frame, see --at), "
                    ".gif, or .mp4 (needs ffmpeg)")
     p.add_argument("--at", type=int, default=None, help="iteration drawn in a .png")
-    p.add_argument("--save", metavar="FILE.parquet", help="write positions, headings and links "
-                   "of every iteration (one row per iteration and agent)")
+    p.add_argument("--save", metavar="FILE", help="write positions, headings and links of every "
+                   "iteration: .parquet (one row per iteration and agent) or .nc (NetCDF)")
     p.add_argument("--from-db", metavar="DB", help="re-run a stored trial of a campaign database")
     p.add_argument("--key", help="with --from-db: the trial key")
     add_config_options(p, skip=("model",))
