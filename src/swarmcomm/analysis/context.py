@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from swarmcomm.analysis.assumptions import Assumptions
 from swarmcomm.analysis.nonparametric import KruskalResult
 from swarmcomm.analysis.stats import OneWayResult
 
@@ -58,7 +59,7 @@ def significant(p: float, alpha: float) -> bool:
 
 @dataclass(frozen=True)
 class MetricResult:
-    """What the recommendation and the effect-size figure need from one task x metric.
+    """Every statistic of one task x metric, for the recommendation and the document.
 
     Attributes
     ----------
@@ -73,6 +74,20 @@ class MetricResult:
         The Kruskal-Wallis test.
     dunn : pandas.DataFrame
         Dunn's test of every pair (the ``--posthoc`` family's adjustment).
+    sub : pandas.DataFrame
+        The compared trials with a value of the metric.
+    posthoc_shown : bool
+        Whether the post-hoc table is reported (Fisher's LSD only after a significant F).
+    letters : dict of str to str
+        The compact letter display per model.
+    checks : Assumptions
+        Levene and residual normality.
+    equal_variances, normal_residuals : bool or None
+        Their verdicts at alpha (None: undefined).
+    two_way : list of dict
+        One two-way ANOVA per factor (the rows of the ``two_way`` table).
+    n_top : dict or None
+        The n_top test's row, with its ANOVA under ``aov`` (None: no topological trial).
     """
 
     desc: pd.DataFrame
@@ -80,6 +95,14 @@ class MetricResult:
     pairs: pd.DataFrame
     kruskal: KruskalResult
     dunn: pd.DataFrame
+    sub: pd.DataFrame
+    posthoc_shown: bool
+    letters: dict[str, str]
+    checks: Assumptions
+    equal_variances: bool | None
+    normal_residuals: bool | None
+    two_way: list[dict]
+    n_top: dict | None
 
 
 @dataclass

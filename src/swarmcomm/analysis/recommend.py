@@ -17,12 +17,10 @@ from collections.abc import Sequence
 import pandas as pd
 
 from swarmcomm.analysis.context import Context, MetricResult, significant
-from swarmcomm.analysis.format import fmt, table
-from swarmcomm.analysis.posthoc import POSTHOC_NAMES
+from swarmcomm.analysis.format import fmt
 from swarmcomm.analysis.stats import higher_is_better, primary_metrics
-from swarmcomm.analysis.write import Block, Heading, Para, Table, anchor
 
-__all__ = ["recommendations"]
+__all__ = ["recommend_all"]
 
 
 def _pair(pairs: pd.DataFrame, a: str, b: str) -> tuple[pd.Series | None, float]:
@@ -80,38 +78,11 @@ def _recommend(task: str, metric: str, res: MetricResult, ctx: Context) -> dict:
     return row | {"note": "; ".join(notes)}
 
 
-def recommendations(tasks: Sequence[str], ctx: Context) -> list[Block]:
-    """The recommendation section: its table (also ``tables/recommendation.csv``) and the
-    tasks it cannot rank."""
-    skipped = []
+def recommend_all(tasks: Sequence[str], ctx: Context) -> None:
+    """Add the recommendation row of every task with a recorded primary metric to ``ctx``."""
     primary = primary_metrics()
     for task in tasks:
         metric = primary.get(task)
-        if metric is None or (task, metric) not in ctx.results:
-            skipped.append(task if metric is None else f"{task} ({metric} not recorded)")
-            continue
-        ctx.add("recommendation", _recommend(task, metric, ctx.results[(task, metric)], ctx))
-    rec = ctx.frame("recommendation")
-    name = POSTHOC_NAMES[ctx.posthoc]
-    protection = (" The LSD p-value is given even when the omnibus F test is not significant; "
-                  "the note flags it." if ctx.posthoc == "lsd" else "")
-    blocks: list[Block] = [Heading(2, "Recommendation"), Para(
-        "Per task, the best model on its primary metric (higher is better, lower for a metric "
-        f"declared so), the runner-up and the test of their difference by {name}.{protection} "
-        "Beside it, the rank tests' conclusion: the best model by mean rank and Dunn's test "
-        "against the next, after Kruskal-Wallis; 'agree' says whether both name the same best "
-        "model with the same verdict.")]
-    if not rec.empty:
-        frame = table(rec, {"task": "task", "metric": "metric", "best": "best",
-                            "best_mean": "best mean", "runner_up": "runner-up",
-                            "runner_up_mean": "runner-up mean", "diff": "difference",
-                            "p": "p", "significant": "significant", "rank_best": "best by rank",
-                            "dunn_p": "Dunn p", "agree": "agree", "note": "note"}).frame
-        # Each row links to its task's section and to the section of its primary metric.
-        blocks.append(Table(frame, links={
-            "task": [anchor(f"Task: {t}") for t in rec["task"]],
-            "metric": [anchor(f"{t}: {m}") for t, m in zip(rec["task"], rec["metric"],
-                                                           strict=True)]}))
-    if skipped:
-        blocks.append(Para(f"Not ranked (no primary metric): {', '.join(skipped)}."))
-    return blocks
+        if metric is not None and (task, metric) in ctx.results:
+            ctx.add("recommendation", _recommend(task, metric, ctx.results[(task, metric)],
+                                                 ctx))

@@ -2,11 +2,16 @@
 
 :func:`analyze_frame` turns a results table (one row per trial) into ``report.md``,
 ``report.html``, ``figures/*.png`` and ``tables/*.csv``; :func:`analyze` does the same from a
-campaign's SQLite database. This module composes the document: its header, one section per
-task (each metric's section by :mod:`~swarmcomm.analysis.sections`, which fills the tables and
-the text from the same values), the recommendation (:mod:`~swarmcomm.analysis.recommend`), the
-assumptions summary and the glossary; :mod:`~swarmcomm.analysis.inputs` checks the inputs and
-:mod:`~swarmcomm.analysis.write` renders the blocks as Markdown, HTML and LaTeX tables.
+campaign's SQLite database, in three stages:
+
+1. compute (:mod:`~swarmcomm.analysis.compute`, :mod:`~swarmcomm.analysis.recommend`): every
+   statistic, as plain tables, no file and no text;
+2. document (:mod:`~swarmcomm.analysis.document`, and the header here): typed blocks phrased
+   from those values, and the figures they show;
+3. write (:mod:`~swarmcomm.analysis.write`, :mod:`~swarmcomm.analysis.latex`): Markdown, HTML
+   and the tables as CSV and LaTeX.
+
+:mod:`~swarmcomm.analysis.inputs` checks the inputs first.
 
 Rules
 -----
@@ -36,11 +41,11 @@ from pathlib import Path
 import pandas as pd
 
 from swarmcomm.analysis import plots
+from swarmcomm.analysis.compute import compute
 from swarmcomm.analysis.context import TABLE_COLUMNS, Context
+from swarmcomm.analysis.document import assumptions_blocks, recommendation_blocks, task_blocks
 from swarmcomm.analysis.format import fmt as _fmt
 from swarmcomm.analysis.format import glossary as _glossary
-from swarmcomm.analysis.format import level_label as _level_label
-from swarmcomm.analysis.format import sorted_levels as _sorted_levels
 from swarmcomm.analysis.format import table as _table
 from swarmcomm.analysis.inputs import (
     PathLike,
@@ -59,14 +64,10 @@ from swarmcomm.analysis.provenance import (
     provenance_lines,
     write_provenance,
 )
-from swarmcomm.analysis.recommend import recommendations
-from swarmcomm.analysis.sections import TOPO, analyse_metric, effects_figure
 from swarmcomm.analysis.stats import (
     META_COLUMNS,
     default_metrics,
-    detect_factors,
     ordered_models,
-    ordered_tasks,
 )
 from swarmcomm.analysis.write import (
     Block,
@@ -86,51 +87,6 @@ __all__ = ["analyze", "analyze_frame", "load_reference", "render_markdown", "ren
 
 
 # --------------------------------------------------------------------------- per task
-
-
-def _left_out_text(n_failed: int, by_status: str, other_n_top: int, n_top: int) -> str:
-    parts = [f"{n_failed} unfinished trials" + (f" ({by_status})" if by_status else "")]
-    if other_n_top:
-        parts.append(f"{other_n_top} topological trials at n_top != {n_top}")
-    return ", ".join(parts)
-
-
-def _analyse_task(rows: pd.DataFrame, task: str, ctx: Context) -> list[Block]:
-    """Every metric of one task, with the task's trial counts."""
-    done = rows[rows["status"] == "done"]
-    failed = rows[rows["status"] != "done"]
-    by_status = ", ".join(f"{s}: {c}" for s, c in failed["status"].value_counts().items())
-    factors, skipped = detect_factors(done, ctx.excluded)
-    other = (done["model"] == TOPO) & done["n_top"].notna() & (done["n_top"] != ctx.n_top)
-    comp = done[~other]
-    metrics = [m for m in ctx.metrics if m in done.columns and done[m].notna().any()]
-    ctx.add("trials", {"task": task, "rows": len(rows), "done": len(done),
-                       "left_out": len(failed), "left_out_by_status": by_status,
-                       "other_n_top": int(other.sum()), "factors": ", ".join(factors),
-                       "skipped_columns": ", ".join(skipped), "metrics": ", ".join(metrics)})
-    left = _left_out_text(len(failed), by_status, int(other.sum()), ctx.n_top)
-    blocks: list[Block] = [Heading(2, f"Task: {task}"), Para(_task_summary(
-        rows, done, failed, factors, skipped, metrics, int(other.sum()), ctx))]
-    if done.empty:
-        return blocks + [Para("No finished trial: nothing to analyse.")]
-    for metric in metrics:
-        blocks += analyse_metric(task, metric, comp, done, factors, left, ctx)
-    return blocks + effects_figure(task, metrics, ctx)
-
-
-def _task_summary(rows: pd.DataFrame, done: pd.DataFrame, failed: pd.DataFrame,
-                  factors: Sequence[str], skipped: Sequence[str], metrics: Sequence[str],
-                  other_n_top: int, ctx: Context) -> str:
-    levels = ", ".join(f"{f} ({', '.join(_level_label(v) for v in _sorted_levels(done[f]))})"
-                       for f in factors) or "none"
-    text = (f"{len(rows)} trials, {len(done)} finished and analysed, {len(failed)} left out "
-            f"(not finished). Model comparisons use the topological model at n_top = "
-            f"{ctx.n_top}" + (f" ({other_n_top} topological trials at other n_top are used "
-                              "only in the n_top test)" if other_n_top else "") +
-            f". Factors: {levels}. Metrics: {', '.join(metrics) or 'none'}.")
-    if skipped:
-        text += f" Varying columns not treated as factors (too many values): {', '.join(skipped)}."
-    return text
 
 
 # --------------------------------------------------------------------------- entry points
@@ -168,27 +124,6 @@ def _header(frame: pd.DataFrame, ctx: Context, reference: PathLike | None,
             blocks.append(Para(f"{unmatched} reference rows name a task/model pair absent from "
                                 "the results and are not shown."))
     return blocks
-
-
-def _assumptions_block(ctx: Context) -> list[Block]:
-    """Every ANOVA's assumption checks in one table, and how many fail."""
-    checks = ctx.frame("assumptions")
-    if checks.empty:
-        return []
-    unequal = int((checks["equal_variances"] == False).sum())  # noqa: E712 (None: undefined)
-    skewed = int((checks["normal_residuals"] == False).sum())  # noqa: E712
-    text = (f"Of {len(checks)} one-way ANOVAs, {unequal} show unequal variances (Levene, "
-            f"median-centred) and {skewed} non-normal residuals (Shapiro-Wilk up to 5,000 "
-            "trials, D'Agostino-Pearson beyond) at alpha = "
-            f"{_fmt(ctx.alpha)}. With many trials these tests flag small departures; the "
-            "skewness and excess kurtosis (0 for normal errors) say how large they are. Where "
-            "an assumption fails, read the Kruskal-Wallis test and Dunn's test beside the "
-            "ANOVA; the recommendation says where their conclusions differ.")
-    return [Heading(2, "Assumptions of the ANOVA"), Para(text), _table(checks, {
-        "task": "task", "metric": "metric", "n": "n", "levene_W": "Levene W",
-        "levene_p": "Levene p", "normality_test": "normality test",
-        "normality_stat": "statistic", "normality_p": "p", "skew": "skewness",
-        "excess_kurtosis": "excess kurtosis"})]
 
 
 def _trials_block(ctx: Context) -> list[Block]:
@@ -273,13 +208,14 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
                       excluded=sorted(set(metric_list) | set(metric_catalog())),
                       reference=ref, models=models, colors=plots.model_colors(models),
                       formats=formats, dpi=dpi, posthoc=posthoc)
-        tasks = ordered_tasks(frame["task"].unique().tolist())
+        results = compute(frame, ctx)  # every table first; then the document from them
+        tasks = [r.task for r in results]
         body: list[Block] = []
-        for task in tasks:
-            body += _analyse_task(frame[frame["task"] == task], task, ctx)
+        for result in results:
+            body += task_blocks(result, ctx)
         prov = provenance if provenance is not None else Provenance()
         head = (_header(frame, ctx, reference, prov) + [Contents()] + _trials_block(ctx)
-                + recommendations(tasks, ctx) + _assumptions_block(ctx))
+                + recommendation_blocks(tasks, ctx) + assumptions_blocks(ctx))
         body += _glossary([m for m in ctx.metrics if m in frame.columns])
         tables = ctx.tables()
         write_report(ctx.out_dir, head + body, tables, self_contained)
