@@ -39,8 +39,9 @@ def _compared(frame: pd.DataFrame, task: str, metric: str, n_top: int):
 @pytest.mark.parametrize("method", POSTHOC_METHODS)
 def test_every_posthoc_option_end_to_end(method, golden_frame, tmp_path):
     out = tmp_path / "rep"
+    formats = ("png", "pdf", "svg") if method == "lsd" else ("png",)  # every format once
     tables = analyze(GOLDEN, out, n_top=5, metrics=METRICS, posthoc=method,
-                     formats="png,pdf,svg", dpi=60, self_contained=True)
+                     formats=",".join(formats), dpi=60, self_contained=True)
     post = tables["posthoc"]
     assert not post.empty and set(post["method"]) == {method}
     for (task, metric), rows in post.groupby(["task", "metric"]):
@@ -65,7 +66,7 @@ def test_every_posthoc_option_end_to_end(method, golden_frame, tmp_path):
     figs = tables["figures"]
     assert set(figs["kind"]) == {"box", "effects"}
     for rel in figs["path"]:
-        for fmt in ("png", "pdf", "svg"):
+        for fmt in formats:
             assert (out / rel).with_suffix(f".{fmt}").stat().st_size > 0
     # every anchor resolves, in the page and in the Markdown
     html = (out / "report.html").read_text()

@@ -127,10 +127,10 @@ def altered(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("altered")
     shutil.copytree(Path(swarmcomm.__file__).parent, root / "swarmcomm")
-    sim = root / "swarmcomm" / "simulate.py"
-    text = sim.read_text()
+    plugin = root / "swarmcomm" / "metrics" / "dispersion.py"
+    text = plugin.read_text()
     assert "100.0 * (d_last - d_first)" in text
-    sim.write_text(text.replace("100.0 * (d_last - d_first)", "101.0 * (d_last - d_first)"))
+    plugin.write_text(text.replace("100.0 * (d_last - d_first)", "101.0 * (d_last - d_first)"))
     return root
 
 
