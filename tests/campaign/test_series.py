@@ -46,3 +46,68 @@ def test_export_and_figure(tmp_path, capsys):
     capsys.readouterr()
     assert main(["figure", "series", str(tmp_path / "p.sqlite")]) == 2
     assert "series: true" in capsys.readouterr().err
+
+
+def test_series_are_a_parquet_side_table(tmp_path):
+    from swarmcomm.campaign.series import side_folder
+
+    db = tmp_path / "s.sqlite"
+    run_campaign(Campaign.from_dict(DESIGN), db, workers=0)
+    folder = side_folder(db)
+    assert folder.name == "s.sqlite.series" and list(folder.glob("part-*.parquet"))
+    side = pd.read_parquet(folder)  # any Parquet reader takes the folder as one table
+    assert len(side) == 12 * 6 and set(side.columns) == {"key", "series", "values"}
+    assert all(len(v) == 15 for v in side["values"])
+    import sqlite3
+
+    with sqlite3.connect(db) as conn:  # the database holds no copy
+        assert conn.execute("SELECT 1 FROM sqlite_master WHERE name = 'series'").fetchone() \
+            is None
+
+
+def test_orphan_and_repeated_parts_are_read_once(tmp_path):
+    from swarmcomm.campaign.series import side_folder, write_part
+
+    db = tmp_path / "s.sqlite"
+    run_campaign(Campaign.from_dict(DESIGN), db, workers=0)
+    before = load_series(db)
+    side = pd.read_parquet(side_folder(db))
+    # a batch written again by a resumed run, and one whose rows were never committed
+    write_part(side_folder(db), list(zip(side["key"], side["series"], side["values"])))
+    write_part(side_folder(db), [("flock/ghost/0", "POL", np.ones(15))])
+    after = load_series(db)
+    pd.testing.assert_frame_equal(before, after)
+
+
+def test_resume_adds_series_without_duplicates_and_legacy_tables_still_read(tmp_path):
+    import shutil
+    import sqlite3
+
+    from swarmcomm.campaign.series import side_folder
+    from swarmcomm.campaign.store import SERIES_TABLE
+    from swarmcomm.config import ConfigError
+
+    db = tmp_path / "s.sqlite"
+    run_campaign(Campaign.from_dict(dict(DESIGN, trials=1)), db, workers=0)
+    report = run_campaign(Campaign.from_dict(DESIGN), db, workers=0)  # 2 replicates now
+    assert report.done == 6
+    whole = tmp_path / "w.sqlite"
+    run_campaign(Campaign.from_dict(DESIGN), whole, workers=0)
+    a, b = load_series(db), load_series(whole)
+    assert len(a) == 12 * 6 * 15 and not a.duplicated(["key", "series", "i"]).any()
+    pd.testing.assert_frame_equal(a, b)
+    # a database from before the side table: its series table is read as before
+    legacy = tmp_path / "legacy.sqlite"
+    shutil.copy(whole, legacy)
+    side = pd.read_parquet(side_folder(whole))
+    with sqlite3.connect(legacy) as conn:
+        conn.execute(SERIES_TABLE)
+        conn.executemany("INSERT INTO series (key, name, data) VALUES (?, ?, ?)",
+                         [(k, n, encode_series(v)) for k, n, v in
+                          zip(side["key"], side["series"], side["values"])])
+    pd.testing.assert_frame_equal(load_series(legacy), b)
+    # a new database beside the series of an old one of the same name is refused
+    db.unlink()
+    with pytest.raises(ConfigError, match="holds the series of an earlier database"):
+        run_campaign(Campaign.from_dict(DESIGN), db, workers=0)
+    assert not db.exists()

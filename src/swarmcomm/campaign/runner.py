@@ -315,12 +315,13 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
     if isinstance(size, bool) or not isinstance(size, int) or size < 1:
         raise ConfigError(f"--batch-size must be a positive integer, got {size!r}",
                           field="batch_size")
-    from swarmcomm.campaign.store import check_same_campaign
+    from swarmcomm.campaign.store import check_same_campaign, check_series_folder
 
     path = Path(db_path)
     if not path.parent.is_dir():
         raise ConfigError(f"directory of --db does not exist: {path.parent}", field="db")
-    check_same_campaign(path, campaign)  # read-only: refuse before writing anything
+    # read-only: refuse before writing anything
+    check_series_folder(path, check_same_campaign(path, campaign))
     modules = tuple(dict.fromkeys((*campaign.plugins, *load_plugins(plugins))))
     start = time.perf_counter()
     backend = make_backend(workers, scheduler)  # reach the scheduler before writing anything

@@ -1,7 +1,8 @@
 """The results database of a campaign: one SQLite file, written only by the driver.
 
-One concern in about 630 lines: the schema, and writing and reading it (trials, runs, series,
-the integrity and read-only checks), which a split would leave sharing every helper.
+One concern in about 650 lines: the schema, and writing and reading it (trials, runs, the
+series through their Parquet side table in :mod:`swarmcomm.campaign.series`, the integrity and
+read-only checks), which a split would leave sharing every helper.
 
 Tables
 ------
@@ -41,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from swarmcomm.campaign.series import parts, read_parts, side_folder, write_part
 from swarmcomm.config import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -118,7 +120,7 @@ class StoredCampaign:
     schema_version: int
 
 
-#: Per-iteration series of the trials of a campaign that stores them (``series: true``):
+#: Per-iteration series as databases before the Parquet side table stored them (read only):
 #: one row per trial and series, the values as zlib-compressed little-endian float32.
 SERIES_TABLE = ("CREATE TABLE IF NOT EXISTS series (key TEXT NOT NULL REFERENCES trials(key), "
                 "name TEXT NOT NULL, data BLOB NOT NULL, PRIMARY KEY (key, name))")
@@ -138,25 +140,38 @@ def load_series(db_path: PathLike) -> pd.DataFrame:
     """Every stored per-iteration series, long: one row per trial, series and recorded
     iteration, with the trial's task, model, n_top and factor columns.
 
+    The series are read from the database's Parquet side table (:mod:`swarmcomm.campaign.series`,
+    the folder ``DB.series/``) and, for a database written before it, from its ``series``
+    table; only finished trials count, each series once.
+
     Columns: key, task, model, n_top, the factors, replicate, series, i (the index of the
     recorded iteration: t = i x metric_stride), value. Empty when the campaign stored none.
     """
     import pandas as pd
 
     results = load_results(db_path)
+    done = set(results.loc[results["status"] == "done", "key"])
     with contextlib.closing(_open_readonly(db_path)) as conn:
         has = conn.execute("SELECT 1 FROM sqlite_master WHERE name = 'series'").fetchone()
         rows = conn.execute("SELECT key, name, data FROM series ORDER BY key, name").fetchall() \
             if has else []
+    pairs = [(key, name, decode_series(data)) for key, name, data in rows if key in done]
+    side = read_parts(side_folder(db_path), done)
+    pairs += [(k, n, np.asarray(v, np.float64)) for k, n, v in
+              zip(side["key"], side["series"], side["values"], strict=True)]
+    seen: set[tuple[str, str]] = set()
     frames = []
-    for key, name, data in rows:
-        v = decode_series(data)
+    for key, name, v in reversed(pairs):  # the side table, written last, wins
+        if (key, name) in seen:
+            continue
+        seen.add((key, name))
         frames.append(pd.DataFrame({"key": key, "series": name, "i": np.arange(len(v)),
                                     "value": v}))
     if not frames:
         return pd.DataFrame(columns=["key", "task", "model", "n_top", "replicate", "series",
                                      "i", "value"])
-    long = pd.concat(frames, ignore_index=True)
+    long = pd.concat(frames[::-1], ignore_index=True).sort_values(
+        ["key", "series", "i"], kind="stable", ignore_index=True)
     meta = results.drop(columns=[c for c in results.columns if c in ("seed", "status",
                                                                      "wall_time", "error")])
     keep = [c for c in meta.columns if c in ("key", "task", "model", "n_top", "replicate")
@@ -471,6 +486,15 @@ def check_same_campaign(db_path: PathLike, campaign: Campaign) -> StoredCampaign
     return stored
 
 
+def check_series_folder(path: Path, stored: StoredCampaign | None) -> None:
+    """Refuse to start a database beside the series folder of an earlier one of that name
+    (its parts would be read as this campaign's)."""
+    if stored is None and parts(side_folder(path)):
+        raise ConfigError(f"{side_folder(path)} holds the series of an earlier database of "
+                          f"that name: remove it (or choose another --db) to start "
+                          f"{path.name} afresh", field="db")
+
+
 class ResultStore:
     """The driver's connection to a results database (create, resume, write batches).
 
@@ -493,6 +517,7 @@ class ResultStore:
                                        and os.access(self.path.parent, os.W_OK)):
             raise ConfigError(f"{self.path} is read-only (or its folder is): a campaign run "
                               "writes to it; status, export and analyze can read it", field="db")
+        check_series_folder(self.path, stored)
         self.resumed_from = stored.version if stored is not None else None
         self.conn = sqlite3.connect(self.path, timeout=60, isolation_level=None)
         self.conn.execute("PRAGMA journal_mode=WAL")
@@ -578,6 +603,10 @@ class ResultStore:
     def write(self, trials: Sequence[Trial], outcomes: Sequence[TrialOutcome]) -> None:
         """Store the outcomes of a batch in one transaction (replacing failed rows)."""
         by_key = {t.key: t for t in trials}
+        series = [(o.key, name, values) for o in outcomes if o.series
+                  for name, values in o.series.items()]
+        if series:  # written whole before the rows: a committed trial always has its series
+            write_part(side_folder(self.path), series)
         new = sorted({m for o in outcomes for m in o.metrics} - self._columns)
         _check_column_names(new, taken=self._columns)
         with self.transaction() as conn:
@@ -590,13 +619,6 @@ class ResultStore:
                 marks = ", ".join("?" * len(row))
                 conn.execute(f"INSERT OR REPLACE INTO trials ({cols}) VALUES ({marks})",
                              list(row.values()))
-                if outcome.series:
-                    # The series go in the same transaction as their row: both or neither.
-                    conn.execute(SERIES_TABLE)
-                    conn.executemany(
-                        "INSERT OR REPLACE INTO series (key, name, data) VALUES (?, ?, ?)",
-                        [(outcome.key, name, encode_series(values))
-                         for name, values in outcome.series.items()])
 
     def _row(self, trial: Trial, outcome: TrialOutcome) -> dict[str, Any]:
         cell: Cell = trial.cell
