@@ -15,7 +15,7 @@ LAYERS = {
     "registry": 1, "config": 1, "world": 1, "glyphs": 1,
     "comm": 2, "metrics": 2,
     "tasks": 3, "configure": 3,
-    "simulate": 4, "render": 4, "trajectory": 4, "drawing": 4, "legend": 4,
+    "simulate": 4, "stepper": 4, "render": 4, "trajectory": 4, "drawing": 4, "legend": 4,
     "figure_tasks": 4, "figure_models": 4,
     "campaign": 5, "testing": 5, "bench": 5,
     "analysis": 6, "analysis.series": 6,

@@ -1,0 +1,246 @@
+"""A batch of trials advanced one iteration at a time: the step of every simulation.
+
+:class:`Stepper` holds the state of B trials of one configuration (every array ``[B, N, ...]``)
+and exposes the iteration as its parts, so that :func:`swarmcomm.simulate.simulate_batch` and
+the reinforcement-learning environment (:mod:`swarmcomm.env`) run exactly the same compiled
+step. Order of one iteration t (all from the state at t, synchronous):
+
+1. :meth:`Stepper.communicate`: neighbour graph N_i(t) from the communication model, then link
+   faults;
+2. :meth:`Stepper.measure`: graph metrics of the iteration (every ``metric_stride``
+   iterations);
+3. :meth:`Stepper.events`: task events (discovery, information spread, stickiness ...), then
+   the metric plugins' ``observe`` (:class:`swarmcomm.metrics.base.TrialMetric`);
+4. :meth:`Stepper.advance`: task force, swarming, environment, noise, turn limit, motion ->
+   state at t + 1; motion of task entities (predator, leader); contact: overlapping bodies
+   are separated (rigid bodies, docs/model.md section 2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
+from swarmcomm.config import TrialConfig
+from swarmcomm.errors import ConfigError
+from swarmcomm.kernels.contact import resolve_batch
+from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
+from swarmcomm.kernels.graph import graph_metrics_batch
+from swarmcomm.kernels.neighbors import drop_links
+from swarmcomm.kernels.radio import radio_links
+from swarmcomm.kernels.rng import trial_generator, trial_key
+from swarmcomm.metrics.base import metric_plugins
+from swarmcomm.metrics.order import order_parameters
+from swarmcomm.tasks.base import get_task
+
+__all__ = ["Stepper", "Frame", "SERIES", "CONTACT_TOL", "comm_params", "solid_disks",
+           "seed_sequence"]
+
+#: Per-iteration graph series recorded for every task (averaged into the metric of that name).
+SERIES = ("NCC", "SCC", "I", "DEG", "POL", "MIL")
+
+#: Overlap depth accepted as contact, px (docs/model.md section 2).
+CONTACT_TOL = 1e-6
+
+
+@dataclass
+class Frame:
+    """A recorded iteration of one trial (for rendering)."""
+
+    t: int
+    pos: np.ndarray  # [N, 2]
+    head: np.ndarray  # [N]
+    edges: np.ndarray  # [E, 2] (i, j): j in N_i
+    bodies: np.ndarray | None  # [E, 2] non-member node positions
+    occluders: np.ndarray  # [K, 3]
+    task: dict[str, Any] = field(default_factory=dict)
+    obstacles: np.ndarray | None = None  # [K, 3] the obstacles alone (drawn grey)
+
+
+def seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
+    """A trial's SeedSequence (an int seed is its entropy)."""
+    if isinstance(seed, np.random.SeedSequence):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
+    return np.random.SeedSequence(int(seed))
+
+
+def comm_params(cfg: TrialConfig) -> CommParams:
+    """The communication model's parameters of a configuration (d_top None means d_met)."""
+    c = cfg.comm
+    return CommParams(d_met=cfg.d_met, n_top=c.n_top, d_vis=cfg.d_vis, phi=c.phi,
+                      body_radius=cfg.swarm.body_radius,
+                      d_top=cfg.d_met if c.d_top is None else c.d_top, hybrid_a=c.hybrid_a,
+                      hybrid_b=c.hybrid_b, hybrid_frac=c.hybrid_frac)
+
+
+def solid_disks(task, ts, body_radius: float) -> np.ndarray:
+    """Disks that agents cannot enter and that do not yield: the task's occluders (obstacles,
+    predator) and its bodies (the leader, agent-sized). -> [B, K, 3] (x, y, radius)."""
+    occ = np.asarray(task.occluders(ts), np.float64)
+    bodies = task.bodies(ts)
+    if bodies is None:
+        return np.ascontiguousarray(occ)
+    xy = np.asarray(bodies[0], np.float64)
+    disks = np.concatenate([xy, np.full(xy.shape[:2] + (1,), body_radius)], axis=2)
+    return np.ascontiguousarray(np.concatenate([occ.reshape(len(xy), -1, 3), disks], axis=1))
+
+
+class Stepper:
+    """B trials of one configuration, one per seed, stepped together.
+
+    Parameters
+    ----------
+    cfg
+        The validated configuration (see :func:`swarmcomm.configure.make_config`).
+    seeds
+        One seed per trial: an int or a ``numpy.random.SeedSequence``.
+
+    Attributes
+    ----------
+    t : int
+        The current iteration (0 after construction).
+    pos : ndarray [B, N, 2] px; head : ndarray [B, N] rad
+        The agents' state at iteration t (rigid-body contact already resolved).
+    graph : Graph
+        N_i(t) after :meth:`communicate` (CSR over the B trials; nodes ``>= N`` are the task's
+        bodies, e.g. the leader).
+    nodes_pos : ndarray [B, N + E, 2]
+        Every node of the graph: the agents, then the task's bodies.
+    task, ts
+        The task plugin and its per-batch state.
+    series : dict of str to ndarray [B, T]
+        The per-iteration series filled by :meth:`measure`.
+    """
+
+    def __init__(self, cfg: TrialConfig,
+                 seeds: Sequence[int | np.random.SeedSequence]) -> None:
+        self.cfg = cfg
+        self.task = task = get_task(cfg.task)
+        self.model = get_model(cfg.comm.model)
+        seqs = [seed_sequence(s) for s in seeds]
+        gens = [trial_generator(s) for s in seqs]
+        self.keys = np.array([trial_key(s) for s in seqs], np.uint64)
+        self.ts = ts = task.init(cfg, gens)
+        self.pos = np.ascontiguousarray(ts.pos, np.float64)
+        self.head = np.ascontiguousarray(ts.head, np.float64)
+        self.n_b, self.n = n_b, n = self.head.shape
+        self._out_pos = np.empty_like(self.pos)
+        self._out_head = np.empty_like(self.head)
+        bodies = task.bodies(ts)
+        self.n_extra = 0 if bodies is None else bodies[0].shape[1]
+        self.nodes_pos = np.empty((n_b, n + self.n_extra, 2))
+        self.nodes_head = np.zeros((n_b, n + self.n_extra))
+        self.graph = Graph(n_b, n, n + self.n_extra)
+        self.params = comm_params(cfg)
+        self.t = 0
+        self._zero_force = np.zeros((n_b, n, 2))
+        self._gm = np.zeros((n_b, 4))
+        stride = cfg.run.metric_stride
+        self.series = {k: np.zeros((n_b, -(-cfg.steps // stride))) for k in SERIES}
+        self.overlap = np.zeros(n_b)
+        s = cfg.swarm
+        # Without rigid bodies no sweep runs, and OVL measures how deep bodies interpenetrate.
+        self._sweeps = s.contact_sweeps if s.rigid_bodies else 0
+        self.contact()
+        self.plugins = metric_plugins(cfg.task)
+        self._states = [m.start(cfg, self.pos, self.head) for m in self.plugins]
+        self._watching = [(m, st) for m, st in zip(self.plugins, self._states, strict=True)
+                          if m.observes()]
+
+    def contact(self) -> None:
+        """Separate overlapping bodies (agents, walls, obstacles, the task's solid disks)."""
+        s, a = self.cfg.swarm, self.cfg.arena
+        resolve_batch(self.pos, solid_disks(self.task, self.ts, s.body_radius), a.width,
+                      a.height, s.body_radius, self._sweeps, CONTACT_TOL, self.overlap)
+
+    def scene(self) -> Scene:
+        """What the communication model sees at iteration t: agents, bodies, occluders."""
+        n = self.n
+        self.nodes_pos[:, :n] = self.pos
+        self.nodes_head[:, :n] = self.head
+        if self.n_extra:
+            bodies = self.task.bodies(self.ts)
+            self.nodes_pos[:, n:] = bodies[0]
+            self.nodes_head[:, n:] = bodies[1]
+        return Scene(pos=self.nodes_pos, head=self.nodes_head, n_agents=n,
+                     occ=np.ascontiguousarray(self.task.occluders(self.ts), np.float64))
+
+    def communicate(self) -> Graph:
+        """N_i(t): the model's graph of iteration t, then link faults (dropped links, radio)."""
+        c = self.cfg.comm
+        self.model.compute(self.scene(), self.params, self.graph)
+        if c.p_drop > 0:
+            drop_links(self.graph.indptr, self.graph.indices, self.keys, self.t, c.p_drop)
+        if c.d_prr is not None:  # distance-dependent loss (docs/model.md section 3.9)
+            radio_links(self.graph.indptr, self.graph.indices, self.nodes_pos, self.keys,
+                        self.t, c.d_prr, c.w_prr)
+        return self.graph
+
+    def measure(self) -> None:
+        """Record the graph series and order parameters of iteration t (every stride)."""
+        stride = self.cfg.run.metric_stride
+        if self.t % stride:
+            return
+        r = self.t // stride
+        gm, series = self._gm, self.series
+        graph_metrics_batch(self.graph.indptr, self.graph.indices, self.n, gm)
+        series["NCC"][:, r] = gm[:, 0]
+        series["SCC"][:, r] = gm[:, 1]
+        series["I"][:, r] = gm[:, 2] * 100.0
+        series["DEG"][:, r] = gm[:, 3]
+        order_parameters(self.pos, self.head, series["POL"], series["MIL"], r)
+
+    def events(self) -> None:
+        """Task events of iteration t, then the metric plugins' observations."""
+        self.task.observe(self.ts, self.t, self.pos, self.head, self.graph)
+        for m, st in self._watching:
+            m.observe(st, self.t, self.pos, self.head, self.graph)
+
+    def advance(self) -> None:
+        """From t to t + 1: task force, swarming, motion, task entities, contact."""
+        cfg, ts = self.cfg, self.ts
+        z, a, s = cfg.zones, cfg.arena, cfg.swarm
+        f = self.task.force(ts, self.pos, self.head, self.graph)
+        advance_batch(self.pos, self.head, self.graph.indptr, self.graph.indices,
+                      self._zero_force if f is None else f, ts.obstacles, self.keys, self.t,
+                      a.width, a.height, s.body_radius, s.speed, s.noise_sigma, s.max_turn,
+                      cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a, z.w_r, z.w_o, z.w_a,
+                      PRIORITY if z.swarming == "priority" else ADDITIVE, self._out_pos,
+                      self._out_head)
+        self.pos, self._out_pos = self._out_pos, self.pos
+        self.head, self._out_head = self._out_head, self.head
+        self.task.move(ts, self.t)
+        self.contact()
+        self.t += 1
+
+    def frames(self) -> list[Frame]:
+        """Frame of every trial at iteration t (after :meth:`communicate`)."""
+        occ = self.task.occluders(self.ts)
+        g, n = self.graph, self.n
+        out = []
+        for b in range(self.n_b):
+            lo, hi = g.indptr[b, 0], g.indptr[b, -1]
+            rows = np.repeat(np.arange(n), np.diff(g.indptr[b]))
+            out.append(Frame(
+                t=self.t, pos=self.pos[b].copy(), head=self.head[b].copy(),
+                edges=np.column_stack([rows, g.indices[b, lo:hi]]),
+                bodies=None if self.n_extra == 0 else self.nodes_pos[b, n:].copy(),
+                occluders=occ[b].copy(), task=self.task.snapshot(self.ts, b),
+                obstacles=np.asarray(self.ts.obstacles[b]).copy()))
+        return out
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """Every metric of the trials, each ``[B]``: series means, plugins, OVL, the task's."""
+        common = {k: v.mean(1) for k, v in self.series.items()}
+        for m, st in zip(self.plugins, self._states, strict=True):
+            common[m.name] = np.asarray(m.finish(st, self.pos, self.head),
+                                        dtype=float).reshape(self.n_b)
+        common["OVL"] = self.overlap
+        common.update(self.task.finish(self.ts, self.pos, self.head))
+        return common
