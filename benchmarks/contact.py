@@ -21,6 +21,7 @@ import numpy as np
 import swarmcomm  # noqa: F401  (loads the package, so that the module below is the real one)
 from swarmcomm.configure import make_config
 from swarmcomm.kernels.contact import resolve_batch
+from swarmcomm.simulate import simulate_batch
 
 CASES = [("flock", "metric"), ("avoid", "metric"), ("flock", "topological"),
          ("flock", "visual"), ("targets", "visual")]
@@ -28,16 +29,16 @@ CASES = [("flock", "metric"), ("avoid", "metric"), ("flock", "topological"),
 
 def capture(task: str, model: str, n: int, steps: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """(pos [1, N, 2], solids [1, K, 3]) before every contact step of one trial."""
-    sim = sys.modules["swarmcomm.simulate"]
+    sim = sys.modules["swarmcomm.stepper"]  # the module whose step calls the kernel
     states: list[tuple[np.ndarray, np.ndarray]] = []
 
-    def spy(pos, solids, *args):
+    def spy(pos, solids, *args, **kept):
         states.append((pos.copy(), solids.copy()))
-        resolve_batch(pos, solids, *args)
+        resolve_batch(pos, solids, *args, **kept)
 
     sim.resolve_batch = spy
     try:
-        sim.simulate_batch(make_config(task, model=model, N=n, steps=steps), [3])
+        simulate_batch(make_config(task, model=model, N=n, steps=steps), [3])
     finally:
         sim.resolve_batch = resolve_batch
     return states[steps // 4:]  # past the start-up transient

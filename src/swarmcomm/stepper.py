@@ -27,7 +27,7 @@ import numpy as np
 from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
 from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
-from swarmcomm.kernels.contact import resolve_batch
+from swarmcomm.kernels.contact import ContactCache, resolve_batch
 from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
 from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
@@ -147,6 +147,7 @@ class Stepper:
         s = cfg.swarm
         # Without rigid bodies no sweep runs, and OVL measures how deep bodies interpenetrate.
         self._sweeps = s.contact_sweeps if s.rigid_bodies else 0
+        self._contact = ContactCache(n_b, n)
         self.contact()
         self.plugins = metric_plugins(cfg.task)
         self._states = [m.start(cfg, self.pos, self.head) for m in self.plugins]
@@ -157,7 +158,8 @@ class Stepper:
         """Separate overlapping bodies (agents, walls, obstacles, the task's solid disks)."""
         s, a = self.cfg.swarm, self.cfg.arena
         resolve_batch(self.pos, solid_disks(self.task, self.ts, s.body_radius), a.width,
-                      a.height, s.body_radius, self._sweeps, CONTACT_TOL, self.overlap)
+                      a.height, s.body_radius, self._sweeps, CONTACT_TOL, self.overlap,
+                      self._contact)
 
     def scene(self) -> Scene:
         """What the communication model sees at iteration t: agents, bodies, occluders."""

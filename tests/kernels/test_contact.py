@@ -140,24 +140,49 @@ def test_fast_path_equals_plain_over_a_whole_trial():
     import sys
 
     from swarmcomm.configure import make_config
+    from swarmcomm.simulate import simulate_batch
     from tests.reference.contact_plain import resolve_trial_plain
 
-    sim = sys.modules["swarmcomm.simulate"]
+    sim = sys.modules["swarmcomm.stepper"]  # the module whose step calls the kernel
     calls = []
 
-    def both(pos, solids, width, height, body_r, sweeps, tol, deepest):
+    def both(pos, solids, width, height, body_r, sweeps, tol, deepest, cache):
         plain = pos.copy()
         for b in range(len(pos)):
             left = resolve_trial_plain(plain[b], solids[b], width, height, body_r, sweeps, tol)
             calls.append(left)
-        resolve_batch(pos, solids, width, height, body_r, sweeps, tol, deepest)
+        resolve_batch(pos, solids, width, height, body_r, sweeps, tol, deepest, cache)
         assert np.array_equal(pos, plain)
 
     sim.resolve_batch = both
     try:
         for task in ("targets", "avoid", "follow"):
-            sim.simulate_batch(make_config(task, model="metric", N=120, steps=150, r_r=10.0),
-                               [1, 2])
+            simulate_batch(make_config(task, model="metric", N=120, steps=150, r_r=10.0),
+                           [1, 2])
     finally:
         sim.resolve_batch = resolve_batch
     assert len(calls) > 900
+
+
+@settings(max_examples=60, deadline=None)
+@given(trial_states(), st.lists(st.sampled_from([0.0, 0.3, 1.0, 2.0, 6.0, 40.0]), min_size=2,
+                                max_size=8), st.integers(0, 2**32 - 1))
+def test_kept_superset_equals_the_plain_kernel_over_many_steps(case, moves, seed):
+    """The superset kept between calls (ContactCache) gives the plain kernel's positions at
+    every step while the agents drift, jump (a rebuild) and pack against solids and walls."""
+    from swarmcomm.kernels.contact import ContactCache
+    from tests.reference.contact_plain import resolve_trial_plain
+
+    pos, solids, side = case
+    rng = np.random.default_rng(seed)
+    kept = pos[None].copy()
+    cache = ContactCache(1, len(pos))
+    deepest = np.zeros(1)
+    for step in moves:
+        kept[0] += rng.normal(0.0, step + 1e-12, kept[0].shape)  # the next iteration's moves
+        kept[0] = np.clip(kept[0], 0.0, side)
+        plain = kept[0].copy()
+        left = resolve_trial_plain(plain, solids, side, side, R, 400, TOL)
+        resolve_batch(kept, solids[None], side, side, R, 400, TOL, deepest, cache)
+        assert np.array_equal(kept[0], plain)
+        assert deepest[0] >= left

@@ -26,7 +26,8 @@ of step 1 is not rebuilt from a grid each time. A wider *superset* (pairs closer
 ``2 body_r +`` :data:`WIDE` ``body_r``, in lexicographic order) is built from the grid once and
 filtered by the exact test whenever step 1 asks for a new list; it holds every pair the exact
 list can need while no agent has moved more than ``(WIDE - SKIN) body_r / 2`` since it was
-built, else it is rebuilt. Likewise each agent keeps the solid disks within ``reach +``
+built, else it is rebuilt. It is kept from one iteration's contact step to the next
+(:class:`ContactCache`), since agents move a few pixels per iteration. Likewise each agent keeps the solid disks within ``reach +``
 :data:`WIDE` ``body_r`` of it when the call starts, and tests only those while it stays within
 ``WIDE body_r / 2`` of that place (all of them otherwise): a skipped disk provably cannot
 overlap it. The sweeps then visit the same pairs and disks in the same order with the same
@@ -42,7 +43,7 @@ from numba import njit
 
 from swarmcomm.kernels.neighbors import _grid
 
-__all__ = ["resolve_batch", "resolve_trial", "pair_direction", "SKIN", "SLACK"]
+__all__ = ["resolve_batch", "resolve_trial", "ContactCache", "pair_direction", "SKIN", "SLACK"]
 
 #: Extra candidate distance, as a fraction of the body radius: pairs that come into contact
 #: during a sweep (because a neighbour pushed them) are resolved in the same sweep.
@@ -57,7 +58,7 @@ SLACK = 0.05
 
 #: Skin of the superset pair list and of the per-agent solid lists, as a fraction of the body
 #: radius (the fast path's only parameter; results do not depend on it).
-WIDE = 3.0
+WIDE = 4.0
 
 _GOLDEN = 0.6180339887498949
 _SILVER = 0.4142135623730950
@@ -251,8 +252,28 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
         The deepest overlap left (px): at most ``tol`` unless the cap was reached.
     """
     n = pos.shape[0]
+    ref0 = np.empty((n, 2))
+    sptr = np.empty(n + 1, np.int64)
+    sidx = np.empty(16 * n, np.int64)
+    left, _, _ = _resolve(pos, solids, width, height, body_r, max_sweeps, tol, ref0, sptr, sidx,
+                          False)
+    return left
+
+
+@njit(cache=True)
+def _resolve(pos, solids, width, height, body_r, max_sweeps, tol, ref0, sptr, sidx, valid):
+    """:func:`resolve_trial` with the superset kept between calls.
+
+    ``ref0`` [N, 2], ``sptr`` [N + 1] and ``sidx`` [cap] hold the superset of an earlier call
+    (``valid``) and where the agents were when it was built; it is reused while no agent has
+    moved more than ``(WIDE - SKIN) body_r / 2`` from there, whatever happened in between, and
+    rebuilt into them otherwise. Returns (deepest overlap left, whether ``ref0``, ``sptr`` and
+    ``sidx`` now hold a valid superset, the superset size it needed: larger than ``cap`` when
+    it did not fit and was built in scratch space instead).
+    """
+    n = pos.shape[0]
     if n == 0:
-        return 0.0
+        return 0.0, False, 0
     d_min = 2.0 * body_r
     skin = SKIN * body_r
     slack = SLACK * body_r
@@ -263,14 +284,21 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
     lo_y = body_r
     hi_y = height - body_r
     n_k = solids.shape[0]
-    # The superset of the candidate pairs, and each agent's nearby solids.
-    ref0 = pos.copy()
-    sptr = np.empty(n + 1, np.int64)
-    sidx = np.empty(16 * n, np.int64)
-    n_sup = _superset(pos, sup, sptr, sidx)
-    if n_sup > sidx.shape[0]:
-        sidx = np.empty(2 * n_sup, np.int64)
+    keep = 0.5 * (wide - skin)
+    # The superset of the candidate pairs (kept from the last call while it holds).
+    n_sup = sptr[n] if valid else 0
+    if not valid or _moved_beyond(pos, ref0, keep):
         n_sup = _superset(pos, sup, sptr, sidx)
+        ref0[:] = pos
+        if n_sup > sidx.shape[0]:
+            valid = False
+            sidx = np.empty(2 * n_sup, np.int64)
+            n_sup = _superset(pos, sup, sptr, sidx)
+        else:
+            valid = True
+    need = n_sup
+    # Each agent's nearby solids, listed where the agents are now (solids may have moved).
+    refk = pos.copy()
     kptr = np.empty(n + 1, np.int64)
     kidx = np.empty(max(n * n_k, 1), np.int64)
     _near_solids(pos, solids, body_r, wide, kptr, kidx)
@@ -283,15 +311,19 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
     sweep = 0
     while True:
         if _moved_beyond(pos, ref, 0.5 * skin):
-            if _moved_beyond(pos, ref0, 0.5 * (wide - skin)):
+            if _moved_beyond(pos, ref0, keep):
                 n_sup = _superset(pos, sup, sptr, sidx)
                 if n_sup > sidx.shape[0]:
+                    valid = False
                     sidx = np.empty(2 * n_sup, np.int64)
                     n_sup = _superset(pos, sup, sptr, sidx)
+                need = max(need, n_sup)
                 if n_sup > pi_.shape[0]:
                     pi_ = np.empty(n_sup, np.int64)
                     pj_ = np.empty(n_sup, np.int64)
                 ref0[:] = pos
+            if _moved_beyond(pos, refk, 0.5 * wide):
+                refk[:] = pos
                 _near_solids(pos, solids, body_r, wide, kptr, kidx)
             count = _filter(pos, sptr, sidx, d_min + skin, pi_, pj_)
             ref[:] = pos
@@ -329,8 +361,8 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
                 k = 0
                 s = kptr[i]
                 while True:
-                    ex = x - ref0[i, 0]
-                    ey = y - ref0[i, 1]
+                    ex = x - refk[i, 0]
+                    ey = y - refk[i, 1]
                     if ex * ex + ey * ey >= ks_lim2:
                         break
                     if s >= kptr[i + 1]:
@@ -354,17 +386,66 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
             pos[i, 1] = y
         if not moved:  # a sweep that found nothing to do: every overlap is within tol
             break
-    return max(_pair_overlap(pos, pi_, pj_, count, d_min),
+    left = max(_pair_overlap(pos, pi_, pj_, count, d_min),
                _solid_overlap(pos, solids, width, height, body_r))
+    return left, valid, need
+
+
+class ContactCache:
+    """Each trial's superset pair list, kept from one contact step to the next.
+
+    Agents move at most a few pixels per iteration, so a superset built at one step usually
+    holds at the next (:func:`_resolve` checks, and rebuilds it when not). The results do not
+    depend on the cache: a fresh one gives the same positions, bit for bit.
+
+    Attributes
+    ----------
+    ref0 : [B, N, 2] float64
+        Where the agents were when each trial's superset was built, px.
+    sptr : [B, N + 1] int64; sidx : [B, cap] int64
+        The supersets (rows of partners j > i, increasing).
+    valid : [B] bool
+        Whether the trial's superset has been built (and fits).
+    need : [B] int64
+        The size each trial's superset needed at the last step (``sidx`` grows to fit).
+    """
+
+    def __init__(self, n_b: int, n: int) -> None:
+        self.ref0 = np.zeros((n_b, n, 2))
+        self.sptr = np.zeros((n_b, n + 1), np.int64)
+        self.sidx = np.zeros((n_b, 16 * max(n, 1)), np.int64)
+        self.valid = np.zeros(n_b, np.bool_)
+        self.need = np.zeros(n_b, np.int64)
+
+    def grow(self) -> None:
+        """Make room for the largest superset of the last step (invalidating every trial's)."""
+        need = int(self.need.max())
+        if need > self.sidx.shape[1]:
+            self.sidx = np.zeros((self.sidx.shape[0], 2 * need), np.int64)
+            self.valid[:] = False
 
 
 @njit(cache=True)
-def resolve_batch(pos, solids, width, height, body_r, max_sweeps, tol, deepest):
+def _resolve_batch(pos, solids, width, height, body_r, max_sweeps, tol, deepest, ref0, sptr,
+                   sidx, valid, need):
+    for b in range(pos.shape[0]):
+        left, valid[b], need[b] = _resolve(pos[b], solids[b], width, height, body_r,
+                                           max_sweeps, tol, ref0[b], sptr[b], sidx[b],
+                                           valid[b])
+        deepest[b] = max(deepest[b], left)
+
+
+def resolve_batch(pos: np.ndarray, solids: np.ndarray, width: float, height: float,
+                  body_r: float, max_sweeps: int, tol: float, deepest: np.ndarray,
+                  cache: ContactCache | None = None) -> None:
     """:func:`resolve_trial` for every trial of a batch.
 
     pos [B, N, 2] (in place); solids [B, K, 3]; deepest [B] receives the running maximum of the
-    overlap left (the metric OVL, px).
+    overlap left (the metric OVL, px). ``cache`` keeps each trial's superset for the next
+    call (a trial's results do not depend on it); none means a fresh one.
     """
-    for b in range(pos.shape[0]):
-        left = resolve_trial(pos[b], solids[b], width, height, body_r, max_sweeps, tol)
-        deepest[b] = max(deepest[b], left)
+    if cache is None:
+        cache = ContactCache(pos.shape[0], pos.shape[1])
+    _resolve_batch(pos, solids, width, height, body_r, max_sweeps, tol, deepest, cache.ref0,
+                   cache.sptr, cache.sidx, cache.valid, cache.need)
+    cache.grow()
