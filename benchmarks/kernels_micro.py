@@ -86,12 +86,18 @@ def kernel_call(mod, model: str, n: int, pos, head, side):
     indices = np.zeros((1, 256 * n), np.int32)
     nnz = np.zeros(1, np.int64)
     occ = np.zeros((1, 0, 3))
+    no_wit = np.zeros((1, 0, 0), np.int32)  # the same state each call: witnesses would flatter
     d_vis = side * math.sqrt(2.0) / 2.0
 
     def call():
         if model == "visual":
             vmod = current_visual if mod is current else mod
-            vmod.visual_batch(p, h, n, occ, 3.0, d_vis, 2 * math.pi / 3, indptr, indices, nnz)
+            if "wit" in vmod.visual_batch.py_func.__code__.co_varnames:  # since witnesses
+                vmod.visual_batch(p, h, n, occ, 3.0, d_vis, 2 * math.pi / 3, no_wit, indptr,
+                                  indices, nnz)
+            else:
+                vmod.visual_batch(p, h, n, occ, 3.0, d_vis, 2 * math.pi / 3, indptr, indices,
+                                  nnz)
         elif model == "topological":
             mod.topological_batch(p, n, 7, indptr, indices, nnz)
         else:

@@ -35,14 +35,15 @@ SETTINGS = settings(max_examples=60, deadline=None)
 SWEEP = 2**62
 
 
-def _graphs(pos, head, n_src, occ, body_r, d_vis, phi, gather_min=None):
+def _graphs(pos, head, n_src, occ, body_r, d_vis, phi, gather_min=None, wit=None):
     """The visual kernel's graphs; ``gather_min`` 0 gathers for any swarm size, :data:`SWEEP`
-    never (by default only large swarms gather)."""
+    never (by default only large swarms gather); ``wit`` a witness table (default none)."""
     b, n = head.shape
     indptr = np.zeros((b, n_src + 1), np.int64)
     indices = np.zeros((b, max(16, n * n)), np.int32)
     nnz = np.zeros(b, np.int64)
-    args = (pos, head, n_src, occ, body_r, d_vis, phi, indptr, indices, nnz)
+    wit = np.zeros((b, 0, 0), np.int32) if wit is None else wit
+    args = (pos, head, n_src, occ, body_r, d_vis, phi, wit, indptr, indices, nnz)
     visual.visual_batch(*args) if gather_min is None else visual.visual_batch(*args, gather_min)
     return indptr, [indices[k, : nnz[k]].copy() for k in range(b)]
 
@@ -101,6 +102,28 @@ def test_cover_kernel_equals_the_full_sweep_on_large_fragmented_swarms(seed):
         a = _graphs(pos[None], head[None], n, occ, 3.0, 1414.0, phi, 0)
         b = _graphs(pos[None], head[None], n, occ, 3.0, 1414.0, phi, SWEEP)
         assert np.array_equal(a[0], b[0]) and np.array_equal(a[1][0], b[1][0])
+
+
+@SETTINGS
+@given(scenes(max_n=80), st.lists(st.sampled_from([0.0, 0.5, 2.0, 10.0]), min_size=2,
+                                  max_size=5), st.booleans())
+def test_witnesses_kept_over_iterations_change_no_graph(scene, moves, garbage):
+    """A witness table kept from call to call while the swarm moves (and, with ``garbage``,
+    one filled with arbitrary disk indices) gives the graphs of no table at all, on both the
+    sweep and the gathering path."""
+    pos, head, n_src, occ, body_r, d_vis, phi = scene
+    m = pos.shape[1] + occ.shape[1]
+    rng = np.random.default_rng(len(moves))
+    for gather_min in (SWEEP, 0):
+        wit = (rng.integers(-3, m + 3, (1, n_src, m)).astype(np.int32) if garbage
+               else np.full((1, n_src, m), -1, np.int32))
+        p, h = pos.copy(), head.copy()
+        for step in moves:
+            p = p + rng.normal(0.0, step + 1e-12, p.shape)
+            h = h + rng.normal(0.0, 0.1, h.shape)
+            a = _graphs(p, h, n_src, occ, body_r, d_vis, phi, gather_min, wit)
+            b = _graphs(p, h, n_src, occ, body_r, d_vis, phi, gather_min)
+            assert np.array_equal(a[0], b[0]) and np.array_equal(a[1][0], b[1][0])
 
 
 def _segment_blocked(px, py, qx, qy, cx, cy, r):

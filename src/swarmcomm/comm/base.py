@@ -80,6 +80,9 @@ class Graph:
         self.indptr = np.zeros((batch, n_agents + 1), np.int64)
         self.indices = np.zeros((batch, cap or max(16, 8 * n_agents)), np.int32)
         self.nnz = np.zeros(batch, np.int64)
+        #: Arrays a model keeps from one iteration to the next (hints that make the next call
+        #: cheaper, never part of its result), by name.
+        self.memory: dict[str, np.ndarray] = {}
 
     @property
     def batch(self) -> int:
@@ -93,6 +96,14 @@ class Graph:
             if need <= self.indices.shape[1]:
                 return
             self.indices = np.zeros((self.batch, 2 * need), np.int32)
+
+    def kept(self, name: str, shape: tuple[int, ...], dtype: type, fill: float) -> np.ndarray:
+        """An array the graph keeps for a model from one iteration to the next (``memory``):
+        the one of this name, or a new one filled with ``fill`` when none has this shape."""
+        arr = self.memory.get(name)
+        if arr is None or arr.shape != shape or arr.dtype != dtype:
+            arr = self.memory[name] = np.full(shape, fill, dtype)
+        return arr
 
     def set_rows(self, b: int, rows: list[np.ndarray]) -> None:
         """Set trial b's rows from a list of index arrays (for models written in numpy)."""

@@ -4,8 +4,10 @@ Every other node's body disk, every obstacle and every bodied task entity (preda
 occludes; see :func:`swarmcomm.kernels.visual.visual_trial` for the exact rule.
 """
 
+import numpy as np
+
 from swarmcomm.comm.base import CommModel, CommParams, Graph, Scene, register
-from swarmcomm.kernels.visual import visual_batch
+from swarmcomm.kernels.visual import visual_batch, witness_shape
 
 
 @register
@@ -14,5 +16,7 @@ class Visual(CommModel):
     params = ("d_vis", "phi")
 
     def compute(self, scene: Scene, params: CommParams, graph: Graph) -> None:
+        wit = graph.kept("visual.witness", witness_shape(
+            graph.batch, scene.n_agents, scene.pos.shape[1] + scene.occ.shape[1]), np.int32, -1)
         graph.fill(visual_batch, scene.pos, scene.head, scene.n_agents, scene.occ,
-                   params.body_radius, params.d_vis, params.phi)
+                   params.body_radius, params.d_vis, params.phi, wit)

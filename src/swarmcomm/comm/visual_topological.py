@@ -6,9 +6,11 @@ by the lower index as in the topological model. It is a subset of the visual N_i
 scene, of size min(n_top, |visual N_i|).
 """
 
+import numpy as np
+
 from swarmcomm.comm.base import CommModel, CommParams, Graph, Scene, register
 from swarmcomm.kernels.select import keep_nearest
-from swarmcomm.kernels.visual import visual_batch
+from swarmcomm.kernels.visual import visual_batch, witness_shape
 
 
 @register
@@ -17,6 +19,8 @@ class VisualTopological(CommModel):
     params = ("n_top", "d_vis", "phi")
 
     def compute(self, scene: Scene, params: CommParams, graph: Graph) -> None:
+        wit = graph.kept("visual.witness", witness_shape(
+            graph.batch, scene.n_agents, scene.pos.shape[1] + scene.occ.shape[1]), np.int32, -1)
         graph.fill(visual_batch, scene.pos, scene.head, scene.n_agents, scene.occ,
-                   params.body_radius, params.d_vis, params.phi)
+                   params.body_radius, params.d_vis, params.phi, wit)
         keep_nearest(graph.indptr, graph.indices, graph.nnz, scene.pos, int(params.n_top))

@@ -22,7 +22,7 @@ from swarmcomm.kernels.cover import (
 from swarmcomm.kernels.neighbors import _EPS, _grid
 from swarmcomm.kernels.visual_gather import block_counts, gather_nodes, look
 
-__all__ = ["visual_batch", "visual_trial", "segment_blocked"]
+__all__ = ["visual_batch", "visual_trial", "segment_blocked", "witness_shape"]
 
 
 # Angular bins: 64, one bit each of a uint64 mask (64 measured fastest from N = 100 to 1000
@@ -150,7 +150,7 @@ def _lazy_lists(order, n_occ, lo_a, hi_a, needed, ent_k, ent_n, head):
 
 
 @njit(cache=True, error_model="numpy")
-def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, indices,
+def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, wit, indptr, indices,
                  gather_min=GATHER_MIN):
     """N_i = nodes within d_vis, outside the blind spot, with an unoccluded line of sight.
 
@@ -194,7 +194,10 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
        touches them, nearest first (:func:`_lazy_lists`). Each candidate tests the disks
        containing the viewer, then its bin's list in order, skipping disks whose near edge is
        beyond d_j and stopping at the first shell beyond d_j's; the first disk that blocks
-       hides j, none means j is visible.
+       hides j, none means j is visible. Before the lists, each candidate tests its *witness*
+       (``wit[i, j]``, when ``wit`` is [n_src, n + n_occ]): the disk that hid j from i when
+       pass 2 last ran for them, usually an earlier iteration. Any disk that blocks proves j
+       hidden, so a witness can only save work: the graph does not depend on ``wit``.
 
     A disk k that blocks i-j and does not contain p_i has the direction of p_j inside its
     open tangent cone and its near edge d_k - r_k < d_j, so it is gathered, in j's bin list and
@@ -270,6 +273,7 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
     mask = nb - 1
     lim_vis = d_vis + _EPS * (d_vis + 1.0)
     cap = indices.shape[0]
+    use_wit = wit.shape[0] == n_src and wit.shape[1] == m
     nnz = 0
     indptr[0] = 0
     for i in range(n_src):
@@ -347,6 +351,18 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
             hid = segment_blocked(xi, yi, ox[j], oy[j], ox[k], oy[k], orad[k])
             unres[n_un] = j
             n_un += 0 if hid else 1
+        # Witnesses: the disk that hid the candidate last time often still does.
+        if use_wit:
+            n_left = 0
+            for p in range(n_un):
+                j = unres[p]
+                w = wit[i, j]
+                hid = False
+                if 0 <= w < m and w != j and w != i:
+                    hid = segment_blocked(xi, yi, ox[j], oy[j], ox[w], oy[w], orad[w])
+                unres[n_left] = j
+                n_left += 0 if hid else 1
+            n_un = n_left
         # The bin lists, only for the bins of unresolved candidates.
         needed = np.uint64(0)
         for p in range(n_un):
@@ -367,6 +383,8 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
                 k = always[q]
                 if k != j and segment_blocked(xi, yi, xj, yj, ox[k], oy[k], orad[k]):
                     hidden = True
+                    if use_wit:
+                        wit[i, j] = k
                     break
             if not hidden and d2a[j] > 0.0:
                 dj = da[j]
@@ -382,6 +400,8 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
                         continue
                     if segment_blocked(xi, yi, xj, yj, ox[k], oy[k], orad[k]):
                         hidden = True
+                        if use_wit:
+                            wit[i, j] = k
                         break
             if not hidden:
                 if nnz < cap:
@@ -392,11 +412,26 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, indptr, in
 
 
 @njit(cache=True)
-def visual_batch(pos, head, n_src, occ, body_r, d_vis, phi, indptr, indices, nnz,
+def visual_batch(pos, head, n_src, occ, body_r, d_vis, phi, wit, indptr, indices, nnz,
                  gather_min=GATHER_MIN):
-    """:func:`visual_trial` for every trial of a batch (``gather_min``: see
-    :data:`GATHER_MIN`; the graphs do not depend on it)."""
+    """:func:`visual_trial` for every trial of a batch.
+
+    ``wit`` [B, n_src, N + K] int32 keeps each trial's witnesses from one call to the next
+    (:func:`witness_shape`; a [B, 0, 0] array uses none); ``gather_min``: see :data:`GATHER_MIN`.
+    The graphs depend on neither."""
     n = pos.shape[1]
     for b in range(pos.shape[0]):
         nnz[b] = visual_trial(pos[b], head[b], n_src, n, occ[b], occ.shape[1], body_r, d_vis,
-                              phi, indptr[b], indices[b], gather_min)
+                              phi, wit[b], indptr[b], indices[b], gather_min)
+
+
+#: Largest witness table kept per batch, entries (int32): 64 MiB.
+WITNESS_MAX = 1 << 24
+
+
+def witness_shape(batch: int, n_src: int, n_disks: int) -> tuple[int, int, int]:
+    """Shape of a batch's witness table: [B, n_src, n_disks], or [B, 0, 0] (none) beyond
+    :data:`WITNESS_MAX` entries."""
+    if batch * n_src * n_disks <= WITNESS_MAX:
+        return batch, n_src, n_disks
+    return batch, 0, 0
