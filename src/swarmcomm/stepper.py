@@ -28,7 +28,14 @@ from swarmcomm.comm.base import CommParams, Graph, Scene, get_model
 from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
 from swarmcomm.kernels.contact import ContactCache, resolve_batch
-from swarmcomm.kernels.dynamics import ADDITIVE, PRIORITY, advance_batch
+from swarmcomm.kernels.dynamics import (
+    ADDITIVE,
+    PRIORITY,
+    TURN,
+    WEIGHT,
+    advance_batch,
+    advance_steered,
+)
 from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
 from swarmcomm.kernels.radio import radio_links
@@ -204,17 +211,44 @@ class Stepper:
         for m, st in self._watching:
             m.observe(st, self.t, self.pos, self.head, self.graph)
 
-    def advance(self) -> None:
-        """From t to t + 1: task force, swarming, motion, task entities, contact."""
+    def advance(self, weight: np.ndarray | None = None, turn: np.ndarray | None = None) -> None:
+        """From t to t + 1: task force, swarming, motion, task entities, contact.
+
+        Parameters
+        ----------
+        weight : ndarray [B, N], optional
+            A weight on each agent's swarming direction: d_i = weight_i s_i + F_task,i +
+            F_env,i (docs/model.md section 11); 1 everywhere is the rule, bit for bit.
+        turn : ndarray [B, N] rad, optional
+            Each agent's heading change, replacing the rule's: turn_i + noise, clamped to
+            +- max_turn (docs/model.md section 11). At most one of ``weight`` and ``turn``.
+
+        Without either, the rule of docs/model.md section 4 (:func:`advance_batch`).
+        """
         cfg, ts = self.cfg, self.ts
         z, a, s = cfg.zones, cfg.arena, cfg.swarm
         f = self.task.force(ts, self.pos, self.head, self.graph)
-        advance_batch(self.pos, self.head, self.graph.indptr, self.graph.indices,
-                      self._zero_force if f is None else f, ts.obstacles, self.keys, self.t,
-                      a.width, a.height, s.body_radius, s.speed, s.noise_sigma, s.max_turn,
-                      cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a, z.w_r, z.w_o, z.w_a,
-                      PRIORITY if z.swarming == "priority" else ADDITIVE, self._out_pos,
-                      self._out_head)
+        form = PRIORITY if z.swarming == "priority" else ADDITIVE
+        if weight is None and turn is None:
+            advance_batch(self.pos, self.head, self.graph.indptr, self.graph.indices,
+                          self._zero_force if f is None else f, ts.obstacles, self.keys, self.t,
+                          a.width, a.height, s.body_radius, s.speed, s.noise_sigma, s.max_turn,
+                          cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a, z.w_r, z.w_o,
+                          z.w_a, form, self._out_pos, self._out_head)
+        else:
+            if weight is not None and turn is not None:
+                raise ConfigError("give a weight or a turn per agent, not both", field="action")
+            mode, control = (WEIGHT, weight) if weight is not None else (TURN, turn)
+            control = np.ascontiguousarray(control, np.float64)
+            if control.shape != (self.n_b, self.n) or not np.isfinite(control).all():
+                raise ConfigError(f"the control must be finite with shape ({self.n_b}, "
+                                  f"{self.n}), got {control.shape}", field="action")
+            advance_steered(self.pos, self.head, self.graph.indptr, self.graph.indices,
+                            self._zero_force if f is None else f, ts.obstacles, self.keys,
+                            self.t, a.width, a.height, s.body_radius, s.speed, s.noise_sigma,
+                            s.max_turn, cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a,
+                            z.w_r, z.w_o, z.w_a, form, mode, control, self._out_pos,
+                            self._out_head)
         self.pos, self._out_pos = self._out_pos, self.pos
         self.head, self._out_head = self._out_head, self.head
         self.task.move(ts, self.t)
