@@ -2,8 +2,9 @@
 
 Subcommands: ``simulate`` (one trial), ``network`` (neighbour graph of tracked positions),
 ``bench`` (speed), ``figure`` (figure sheets), ``campaign`` (plan / run / status), ``export``,
-``analyze`` and ``reproduce``. Every configuration field is an option named after it
-(``--N``, ``--r-r``, ``--n-top``, ``--N-o``). Bad input exits with code 2 and one message.
+``analyze``, ``reproduce`` and ``view`` (a trial in the browser). Every configuration field is
+an option named after it (``--N``, ``--r-r``, ``--n-top``, ``--N-o``). Bad input exits with
+code 2 and one message.
 Heavy libraries (matplotlib, pandas, dask) are imported by the subcommands that need them.
 """
 
@@ -20,6 +21,7 @@ from typing import Any
 from numba.core import event as numba_event
 
 from swarmcomm.cli_network import add_network
+from swarmcomm.cli_view import add_view
 from swarmcomm.config import ConfigError
 
 __all__ = ["main", "build_parser"]
@@ -343,6 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_simulate(sub)
     add_network(sub)
+    add_view(sub, add_config_options, config_overrides)
     _add_bench(sub)
     _add_figure(sub)
     from swarmcomm.analysis.cli import add_parser as add_analyze

@@ -1,0 +1,13 @@
+"""``swarmcomm view``: a trial played in the browser, served locally or as one offline file.
+
+- :mod:`~swarmcomm.view.record`: a trial stepped and recorded for the page;
+- :mod:`~swarmcomm.view.shapes`: the task's glyphs, agent colours and the legend as JSON;
+- :mod:`~swarmcomm.view.links`: each model's links of the recorded states and one agent's
+  occluded lines of sight (docs/model.md section 3.3);
+- :mod:`~swarmcomm.view.data`: the JSON the page reads (typed arrays in base64);
+- :mod:`~swarmcomm.view.params`: a run's parameters, validated, and the page's sliders;
+- :mod:`~swarmcomm.view.page`: the page, everything inline; :func:`write_html`;
+- :mod:`~swarmcomm.view.server`: the Starlette app (uvicorn serves it).
+
+The web stack (starlette, uvicorn) is imported by :mod:`~swarmcomm.view.server` alone.
+"""
