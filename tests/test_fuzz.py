@@ -174,14 +174,30 @@ def test_random_csv_files(tmp_path_factory, rows, header, model):
     check(["network", str(path), "--model", model], folder)
 
 
+DAMAGED = st.one_of(st.binary(max_size=4096),
+                    st.builds(lambda k, b: (k, b), st.integers(0, 200_000), st.binary(
+                        min_size=1, max_size=64)))
+
+
 @settings(max_examples=20, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(data=st.one_of(st.binary(max_size=4096),
-                      st.builds(lambda k, b: (k, b), st.integers(0, 200_000), st.binary(
-                          min_size=1, max_size=64))),
-       command=st.sampled_from([["campaign", "status"], ["export", "--out", "x.csv"],
-                                ["analyze", "--out", "rep"]]))
+@given(data=DAMAGED, command=st.sampled_from([["campaign", "status"],
+                                              ["export", "--out", "x.csv"]]))
 def test_random_bytes_as_a_database(tmp_path_factory, data, command):
+    _damaged_database(tmp_path_factory, data, command)
+
+
+# A database that survives its damage gets a report: one metric at a low resolution keeps
+# each example to seconds (the reading of the database is what is fuzzed).
+@settings(max_examples=10, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=DAMAGED)
+def test_random_bytes_as_a_database_to_analyze(tmp_path_factory, data):
+    _damaged_database(tmp_path_factory, data, ["analyze", "--out", "rep", "--metrics", "PF",
+                                                "--dpi", "40"])
+
+
+def _damaged_database(tmp_path_factory, data, command):
     folder = _folder(tmp_path_factory)
     db = folder.parent / f"{folder.name}.sqlite"
     if isinstance(data, tuple):  # a real database with bytes overwritten somewhere

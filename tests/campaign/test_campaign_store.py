@@ -227,6 +227,24 @@ def test_a_damaged_database_is_refused_by_every_command(tmp_path):
     assert not (tmp_path / "x.csv").exists() and not (tmp_path / "rep").exists()
 
 
+@pytest.mark.parametrize("where", ["schema", "value"])
+def test_bytes_that_are_not_utf8_are_damage_not_a_crash(tmp_path, where):
+    """A byte that breaks UTF-8 in the schema (SQLite's message quotes it) or in a stored text
+    value passes SQLite's structural check; it is still reported as damage, exit code 2."""
+    from swarmcomm.cli import main
+
+    data = bytearray(GOLDEN.read_bytes())
+    mark = b"CREATE TABLE" if where == "schema" else b"targets"
+    at = data.index(mark) + (3 if where == "schema" else 2)
+    data[at] = 0x80
+    db = tmp_path / "r.sqlite"
+    db.write_bytes(bytes(data))
+    for argv in (["campaign", "status", str(db)], ["export", str(db), "--out",
+                                                   str(tmp_path / "x.csv")]):
+        assert main(argv) == 2
+    assert not (tmp_path / "x.csv").exists()
+
+
 def test_a_second_driver_through_a_symlink_or_hard_link_is_refused(tmp_path):
     import os
 

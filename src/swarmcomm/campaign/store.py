@@ -202,6 +202,7 @@ def _connect_readonly(p: Path) -> sqlite3.Connection:
     ``immutable=1`` (nothing writes the file there)."""
     uri = p.resolve().as_uri()
     conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=30)
+    conn.text_factory = _text
     try:
         conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
         return conn
@@ -209,7 +210,21 @@ def _connect_readonly(p: Path) -> sqlite3.Connection:
         conn.close()
         if os.access(p.parent, os.W_OK) and os.access(p, os.W_OK):
             raise
-        return sqlite3.connect(f"{uri}?immutable=1", uri=True, timeout=30)
+        conn = sqlite3.connect(f"{uri}?immutable=1", uri=True, timeout=30)
+        conn.text_factory = _text
+        return conn
+    except UnicodeDecodeError:  # SQLite's own message quotes a damaged schema's bytes
+        conn.close()
+        raise sqlite3.DatabaseError("malformed database schema (not UTF-8 text)") from None
+
+
+def _text(raw: bytes) -> str:
+    """A stored text value; bytes that are not UTF-8 mean the file was damaged."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("the results database is damaged (a text value is not UTF-8): "
+                          "restore it from a copy, or start a new --db", field="db") from None
 
 
 def check_integrity(conn: sqlite3.Connection, p: Path) -> None:
