@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from swarmcomm.kernels.distance import condensed_distances
 from swarmcomm.metrics.base import TrialMetric, register_metric
 
 __all__ = ["Dispersion", "mean_pairwise_distance"]
@@ -28,11 +29,15 @@ def mean_pairwise_distance(pos: np.ndarray) -> np.ndarray:
     ndarray, shape (B,)
         px; 0 for a trial with fewer than two agents.
     """
-    from scipy.spatial.distance import pdist  # on use: scipy.spatial is slow to import
-
-    if pos.shape[1] < 2:
-        return np.zeros(pos.shape[0])
-    return np.array([pdist(p).mean() for p in pos])
+    n_b, n = pos.shape[:2]
+    if n < 2:
+        return np.zeros(n_b)
+    d = np.empty(n * (n - 1) // 2)
+    out = np.empty(n_b)
+    for b in range(n_b):
+        condensed_distances(np.ascontiguousarray(pos[b], np.float64), d)
+        out[b] = d.mean()  # numpy's pairwise summation, as over scipy's pdist
+    return out
 
 
 @register_metric
