@@ -20,7 +20,7 @@ from swarmcomm.kernels.cover import (
     tangent_angles,
 )
 from swarmcomm.kernels.neighbors import _EPS, _grid
-from swarmcomm.kernels.visual_gather import block_counts, gather_nodes, look
+from swarmcomm.kernels.visual_gather import block_counts, gather_nodes, look, look_all
 
 __all__ = ["visual_batch", "visual_trial", "segment_blocked", "witness_shape"]
 
@@ -283,8 +283,7 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, wit, indpt
         hy = math.sin(head[i])
         if not gather:
             # A small swarm: every disk is looked at (one pass that the compiler vectorises).
-            for k in range(m):
-                look(k, xi, yi, hx, hy, ox, oy, orad, isnode, rr2, full_view, cphi, dv2,
+            look_all(m, xi, yi, hx, hy, ox, oy, orad, isnode, rr2, full_view, cphi, dv2,
                      lim_vis, inv_sh, nsh, scl, d2a, da, ea, ang, wid, fla, sha)
             fla[i] = 0.0
             sha[i] = nsh + 1.0
