@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from swarmcomm.kernels.pull import within_batch
 from swarmcomm.metrics.base import Metric
 
 #: Metrics shared by several tasks (each task lists the ones it records in ``Task.metrics``).
@@ -147,7 +148,10 @@ def percent_found(found: np.ndarray) -> np.ndarray:
 
 def within(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
     """[B, N] bool: agents within ``radius`` (inclusive) of ``point`` [B, 2]. pos [B, N, 2]."""
-    return np.hypot(pos[..., 0] - point[:, None, 0], pos[..., 1] - point[:, None, 1]) <= radius
+    out = np.empty(pos.shape[:2], np.bool_)
+    within_batch(np.ascontiguousarray(pos, np.float64), np.ascontiguousarray(point, np.float64),
+                 float(radius), out)
+    return out
 
 
 def percent_reached(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:

@@ -58,6 +58,7 @@ from swarmcomm.comm.base import Graph
 from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import Glyph
+from swarmcomm.kernels.pull import pull_batch
 from swarmcomm.metrics.base import COMMON, Metric, metric_plugins
 from swarmcomm.registry import Registry
 from swarmcomm.world import place_disks, place_in_disk
@@ -317,15 +318,19 @@ def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | N
     """Force of ``weight`` toward (or ``away`` from) a point for the agents in ``mask``.
 
     pos [B, N, 2]; point [B, 2] or [B, N, 2]; mask [B, N] bool or None (all) -> [B, N, 2].
-    Agents exactly at the point feel nothing (no NaN).
+    Agents exactly at the point feel nothing (no NaN). Compiled
+    (:func:`swarmcomm.kernels.pull.pull_batch`).
     """
+    pos = np.ascontiguousarray(pos, np.float64)
     target = point[:, None, :] if point.ndim == 2 else point
-    v = (pos - target) if away else (target - pos)
-    norm = np.hypot(v[..., 0], v[..., 1])[..., None]
-    f = np.divide(v, norm, out=np.zeros_like(v), where=norm > 0) * weight
-    if mask is not None:
-        f *= mask[..., None]
-    return f
+    if mask is None:
+        mask = np.zeros((len(pos), 0), np.bool_)  # every agent
+    elif mask.dtype != np.bool_:
+        raise TypeError(f"the mask must be boolean, got {mask.dtype}")
+    out = np.empty_like(pos)
+    pull_batch(pos, np.ascontiguousarray(target, np.float64), float(weight),
+               np.ascontiguousarray(mask), bool(away), out)
+    return out
 
 
 def inform_fraction(gen: np.random.Generator, n: int, fraction: float) -> np.ndarray:
