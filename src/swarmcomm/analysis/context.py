@@ -122,6 +122,8 @@ class Context:
     formats: tuple[str, ...] = ("png",)
     dpi: int = 200
     posthoc: str = "lsd"
+    #: Whether figures are drawn (False: no figure, no figure block, an empty figures table).
+    figures: bool = True
     #: Task -> the primary metric a campaign file chose (the others rank on their declared one).
     primary: dict[str, str] = field(default_factory=dict)
     rows: dict[str, list[dict]] = field(default_factory=lambda: defaultdict(list))

@@ -160,6 +160,8 @@ def _n_top_blocks(res: MetricResult, ctx: Context) -> list[Block]:
 def _metric_figures(task: str, metric: str, sub: pd.DataFrame, factors: Sequence[str],
                     left: str, letters: dict[str, str], ctx: Context) -> list[Block]:
     """The overall box plot (with the letters) and one figure per factor."""
+    if not ctx.figures:
+        return []
     models = [m for m in ctx.models if m in set(sub["model"])]
     by_model = {m: grp[metric].to_numpy(float) for m, grp in sub.groupby("model")}
     name = f"{slug(task)}__{slug(metric)}"
@@ -275,7 +277,9 @@ def task_blocks(task: TaskResult, ctx: Context) -> list[Block]:
 
 def effects_figure(task: str, metrics: Sequence[str], ctx: Context) -> list[Block]:
     """The task's effect-size figure: every pair's mean difference with its interval, one
-    panel per metric (nothing when no metric has a pair)."""
+    panel per metric (nothing when no metric has a pair, or without figures)."""
+    if not ctx.figures:
+        return []
     panels = []
     for m in metrics:
         res = ctx.results.get((task, m))
@@ -307,8 +311,8 @@ def effects_figure(task: str, metrics: Sequence[str], ctx: Context) -> list[Bloc
 
 def sweep_blocks(task: TaskResult, ctx: Context) -> list[Block]:
     """The task's prescriptive sweep: its primary metric against every swept numeric
-    parameter (the ``sweeps`` table), a figure and the best level per parameter and model;
-    nothing when no parameter is swept."""
+    parameter (the ``sweeps`` table), a figure (unless ``ctx.figures`` is off) and the best
+    level per parameter and model; nothing when no parameter is swept."""
     rows = ctx.frame("sweeps")
     rows = rows[rows["task"] == task.task]
     if rows.empty:
@@ -321,19 +325,23 @@ def sweep_blocks(task: TaskResult, ctx: Context) -> list[Block]:
                            for m, g in rows[rows["parameter"] == p].groupby("model", sort=False)])
               for p in params]
     level = f"{fmt(100 * (1 - ctx.alpha))} %"
-    rel = f"figures/{slug(task.task)}__{slug(metric)}__sweeps.{ctx.shown}"
-    width = sweeps.plot_sweeps(panels, ctx.colors, f"{task.task}: {metric} against the swept "
-                               f"parameters (mean, {level} t interval)", axis_label(metric),
-                               ctx.out_dir / rel, ctx.formats, ctx.dpi)
-    counts = {p: int(rows.loc[rows["parameter"] == p, "n"].sum()) for p in params}
-    caption = (f"{task.task}: the mean of {metric} at each level of every swept parameter, per "
-               f"model (dots, joined by lines); the band is the {level} Student t interval of "
-               "each level's mean (mean +/- t SD / sqrt(n), t the Student quantile at n - 1 "
-               "df), drawn between the levels. Trials per panel: "
-               f"{', '.join(f'{p} {n}' for p, n in counts.items())}.")
-    ctx.add("figures", {"task": task.task, "metric": metric, "kind": "sweep",
-                        "factor": ", ".join(params), "path": rel, "n": max(counts.values()),
-                        "left_out": _left_out_text(task, ctx.n_top)})
+    figure: list[Block] = []
+    if ctx.figures:
+        rel = f"figures/{slug(task.task)}__{slug(metric)}__sweeps.{ctx.shown}"
+        width = sweeps.plot_sweeps(panels, ctx.colors, f"{task.task}: {metric} against the "
+                                   f"swept parameters (mean, {level} t interval)",
+                                   axis_label(metric), ctx.out_dir / rel, ctx.formats, ctx.dpi)
+        counts = {p: int(rows.loc[rows["parameter"] == p, "n"].sum()) for p in params}
+        caption = (f"{task.task}: the mean of {metric} at each level of every swept parameter, "
+                   f"per model (dots, joined by lines); the band is the {level} Student t "
+                   "interval of each level's mean (mean +/- t SD / sqrt(n), t the Student "
+                   "quantile at n - 1 df), drawn between the levels. Trials per panel: "
+                   f"{', '.join(f'{p} {n}' for p, n in counts.items())}.")
+        ctx.add("figures", {"task": task.task, "metric": metric, "kind": "sweep",
+                            "factor": ", ".join(params), "path": rel, "n": max(counts.values()),
+                            "left_out": _left_out_text(task, ctx.n_top)})
+        figure.append(Figure(rel, caption, f"{task.task} {metric} against the swept parameters",
+                             width))
     sign = 1.0 if higher_is_better(metric) else -1.0
     best = [g.loc[(sign * g["mean"]).idxmax()] for _, g in
             rows.groupby(["parameter", "model"], sort=False)]
@@ -357,8 +365,7 @@ def sweep_blocks(task: TaskResult, ctx: Context) -> list[Block]:
             + "; the range of the means says how much the parameter matters. Values in "
             "tables/sweeps.csv.")
     return [Heading(3, f"{task.task}: {metric} against the swept parameters"), Para(text),
-            Figure(rel, caption, f"{task.task} {metric} against the swept parameters", width),
-            Table(summary)]
+            *figure, Table(summary)]
 
 
 # --------------------------------------------------------------------------- summaries

@@ -100,11 +100,13 @@ def _header(frame: pd.DataFrame, ctx: Context, reference: PathLike | None,
             f"(not finished). Settings: n_top = {ctx.n_top} for the topological model in model "
             f"comparisons, alpha = {_fmt(ctx.alpha)}, post-hoc test "
             f"{POSTHOC_NAMES[ctx.posthoc]}{ref}; each ANOVA has a non-parametric companion "
-            "(Kruskal-Wallis, Dunn) and its assumption checks. Figures are box plots (box: "
-            "quartiles, line: median, whiskers: 1.5 IQR, dots: the trials, jittered, diamond: "
-            "mean, letters: models sharing one do not differ) and, per task, the pairwise "
-            "differences with their intervals; each caption gives the trials it rests on. "
-            "Tables are in tables/*.csv, the main ones also as LaTeX (tables/*.tex).")
+            "(Kruskal-Wallis, Dunn) and its assumption checks. "
+            + ("Figures are box plots (box: quartiles, line: median, whiskers: 1.5 IQR, dots: "
+               "the trials, jittered, diamond: mean, letters: models sharing one do not "
+               "differ) and, per task, the pairwise differences with their intervals; each "
+               "caption gives the trials it rests on. " if ctx.figures else
+               "No figures were drawn (figures=False). ")
+            + "Tables are in tables/*.csv, the main ones also as LaTeX (tables/*.tex).")
     blocks: list[Block] = [Heading(1, "swarmcomm analysis report")]
     blocks += [Para(line) for line in provenance_lines(prov)]
     blocks.append(Para(text))
@@ -149,8 +151,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
                   reference: PathLike | None = None, metrics: Sequence[str] | None = None,
                   provenance: Provenance | None = None, formats: str | Sequence[str] = "png",
                   dpi: int = plots.PRINT_DPI, self_contained: bool = False,
-                  posthoc: str = "lsd", primary: Mapping[str, str] | None = None
-                  ) -> dict[str, pd.DataFrame]:
+                  posthoc: str = "lsd", primary: Mapping[str, str] | None = None,
+                  figures: bool = True) -> dict[str, pd.DataFrame]:
     """Analyse a results table and write the report folder.
 
     Parameters
@@ -186,6 +188,10 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
     primary : mapping of str to str, optional
         Task -> the metric its recommendation ranks models on, replacing the declared one (a
         campaign file's choice; a combination's ``goal.PR``, docs/model.md section 5.8).
+    figures : bool
+        Draw the figures (default). False writes the same statistics, text and tables without
+        any figure: no ``figures/`` folder, no figure in the report, an empty ``figures``
+        table (faster, for runs that only need the numbers).
 
     Returns
     -------
@@ -225,7 +231,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
                       metrics=[m for m in metric_list if m not in META_COLUMNS],
                       excluded=sorted(set(metric_list) | set(metric_catalog())),
                       reference=ref, models=models, colors=plots.model_colors(models),
-                      formats=formats, dpi=dpi, posthoc=posthoc, primary=chosen)
+                      formats=formats, dpi=dpi, posthoc=posthoc, primary=chosen,
+                      figures=bool(figures))
         results = compute(frame, ctx)  # every table first; then the document from them
         tasks = [r.task for r in results]
         body: list[Block] = []
@@ -245,7 +252,8 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
 def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: float = 0.05,
             reference: PathLike | None = None, metrics: Sequence[str] | None = None,
             formats: str | Sequence[str] = "png", dpi: int = plots.PRINT_DPI,
-            self_contained: bool = False, posthoc: str = "lsd") -> dict[str, pd.DataFrame]:
+            self_contained: bool = False, posthoc: str = "lsd",
+            figures: bool = True) -> dict[str, pd.DataFrame]:
     """Analyse a campaign's results database into a report folder.
 
     Reads the database with :func:`swarmcomm.campaign.store.load_results` and calls
@@ -256,7 +264,7 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     ----------
     db_path : str or os.PathLike
         The campaign's SQLite results database.
-    out_dir, n_top, alpha, reference, metrics, formats, dpi, self_contained, posthoc
+    out_dir, n_top, alpha, reference, metrics, formats, dpi, self_contained, posthoc, figures
         As in :func:`analyze_frame`.
 
     Returns
@@ -287,4 +295,4 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     return analyze_frame(frame, out_dir, n_top=n_top, alpha=alpha, reference=reference,
                          metrics=metrics, provenance=from_database(path), formats=formats,
                          dpi=dpi, self_contained=self_contained, posthoc=posthoc,
-                         primary=chosen)
+                         primary=chosen, figures=figures)
