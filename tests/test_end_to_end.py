@@ -26,6 +26,23 @@ tasks:
 models: [metric, visual, {topological: {n_top: [5, 7]}}]
 """
 
+#: The smallest design worth a report, for the wiring of ``reproduce``: one task, two models,
+#: two cells each (at trials=1, four trials).
+TINY = """
+name: tiny
+seed: 3
+trials: 3
+common:
+  fixed: {N: 10}
+  factors:
+    r_r: [10, 20]
+    r_o: {times: r_r, levels: [2.0]}
+    r_a: {times: r_o, levels: [2.0]}
+tasks:
+  follow: {steps: 30}
+models: [metric, visual]
+"""
+
 
 @pytest.fixture(scope="module")
 def campaign_db(tmp_path_factory):
@@ -75,12 +92,13 @@ def test_reproduce_wires_campaign_and_report(tmp_path, monkeypatch):
     import swarmcomm.campaign.design as design
     from swarmcomm.reproduce import reproduce
 
-    spec = tmp_path / "small.yaml"
-    spec.write_text(textwrap.dedent(SMALL))
+    spec = tmp_path / "tiny.yaml"
+    spec.write_text(textwrap.dedent(TINY))
     real = design.load_campaign
     monkeypatch.setattr(design, "load_campaign",
                         lambda name, trials=None: real(spec, trials=trials))
     r = reproduce(tmp_path / "study", trials=1, workers=0)
-    assert r.done == 32 and r.failed == 0 and r.report.is_file()
+    assert r.done == 4 and r.failed == 0 and r.report.is_file()
+    assert r.tables["recommendation"]["task"].tolist() == ["follow"]
     again = reproduce(tmp_path / "study", trials=1, workers=0)  # resumes: nothing left to run
     assert again.done == 0

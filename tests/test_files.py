@@ -101,9 +101,8 @@ def _kill_at_random(cmd: list[str], seconds: float, rng: random.Random) -> None:
 @pytest.mark.parametrize("fmt", ["csv", "parquet"])
 def test_kill_during_export_leaves_the_old_file_or_the_whole_new_one(db, tmp_path, fmt):
     ref = tmp_path / f"ref.{fmt}"
+    t0 = time.perf_counter()  # the whole export's time: the kills fall within it
     assert _cli("export", str(db), "--out", str(ref)).returncode == 0
-    t0 = time.perf_counter()
-    _cli("export", str(db), "--out", str(tmp_path / f"timing.{fmt}"))
     took = time.perf_counter() - t0
     rng = random.Random(fmt)
     out = tmp_path / f"out.{fmt}"
@@ -122,9 +121,8 @@ def test_kill_during_export_leaves_the_old_file_or_the_whole_new_one(db, tmp_pat
 @pytest.mark.slow
 def test_kill_during_analyze_leaves_the_old_report_or_none(db, tmp_path):
     ref = tmp_path / "ref"
+    t0 = time.perf_counter()  # the whole analysis's time: the kills fall within it
     assert _cli("analyze", str(db), "--out", str(ref)).returncode == 0
-    t0 = time.perf_counter()
-    _cli("analyze", str(db), "--out", str(tmp_path / "timing"))
     took = time.perf_counter() - t0
     want = (ref / "report.md").read_text()
     figures = sorted(p.name for p in (ref / "figures").iterdir())

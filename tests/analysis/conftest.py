@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+
+#: A small real campaign (every built-in task x metric, visual, topological; 168 trials).
+GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
 
 TASK_FACTORS: dict[str, dict[str, list[float]]] = {
     "targets": {"N_o": [3, 6], "N_t": [10, 20]},
@@ -77,3 +81,30 @@ def make_campaign(replicates: int = 3, effects: dict[str, dict[str, float]] | No
 def campaign_factory():
     """The :func:`make_campaign` function."""
     return make_campaign
+
+
+@pytest.fixture(scope="session")
+def golden_report(tmp_path_factory):
+    """``make(**options)``: the report of tests/data/golden.sqlite by
+    :func:`swarmcomm.analysis.analyze` with these options, written once per set of options in
+    the session and shared (the tests read it, none may modify it). Returns
+    ``(folder, tables)``."""
+    from swarmcomm.analysis import analyze
+
+    made: dict[str, tuple[Path, dict[str, pd.DataFrame]]] = {}
+
+    def make(**options):
+        key = repr(sorted(options.items()))
+        if key not in made:
+            out = tmp_path_factory.mktemp("golden_report") / "rep"
+            made[key] = out, analyze(GOLDEN, out, **options)
+        return made[key]
+
+    return make
+
+
+@pytest.fixture(scope="session")
+def golden_numbers(golden_report):
+    """The golden report at the default options without figures, ``(folder, tables)``: for the
+    tests that check its numbers, text and files, not its figures."""
+    return golden_report(figures=False)

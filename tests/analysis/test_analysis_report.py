@@ -32,8 +32,10 @@ def campaign(campaign_factory):
 
 @pytest.fixture(scope="module")
 def report(campaign, tmp_path_factory):
+    """The campaign's report without figures: for the tests of its numbers and text (the
+    figures: test_report_renders_with_nontrivial_figures)."""
     out = tmp_path_factory.mktemp("report")
-    return out, analyze_frame(campaign, out)
+    return out, analyze_frame(campaign, out, figures=False)
 
 
 def test_planted_model_is_recommended_and_significant(report):
@@ -97,11 +99,24 @@ def test_factors_metrics_and_tables(report):
         assert list(pd.read_csv(out / "tables" / f"{name}.csv").columns) == columns
 
 
-def test_report_renders_with_nontrivial_figures(report):
-    out, tables = report
+@pytest.fixture(scope="module")
+def drawn(campaign_factory, tmp_path_factory):
+    """Two tasks' report with its figures, 57 of them: box plots of every metric overall and
+    by each factor, the effect-size figures and the sweeps, with failed trials among the rows.
+    Returns ``(frame, folder, tables)``."""
+    frame = campaign_factory(replicates=2, seed=1, tasks=["targets", "goal"])
+    out = tmp_path_factory.mktemp("drawn") / "report"
+    return frame, out, analyze_frame(frame, out)
+
+
+def test_report_renders_with_nontrivial_figures(drawn):
+    frame, out, tables = drawn
+    assert set(tables["figures"]["kind"]) == {"box", "effects", "sweep"}
+    assert (frame["status"] != "done").any()
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
     assert md.startswith("# swarmcomm analysis report") and "<table>" in html
+    assert "style='width:" in html  # figures shown at their size in inches
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert len(links) == len(tables["figures"]) > 50
     assert set(links) == set(tables["figures"]["path"])
@@ -135,7 +150,7 @@ def test_n_top_effect_detected(campaign_factory, tmp_path):
 
 def test_no_effect_recommendation_is_flagged(campaign_factory, tmp_path):
     frame = campaign_factory(replicates=2, seed=11, tasks=["follow", "avoid"], effects={})
-    tables = analyze_frame(frame, tmp_path, alpha=0.001, metrics=["D", "SSTK"])
+    tables = analyze_frame(frame, tmp_path, alpha=0.001, metrics=["D", "SSTK"], figures=False)
     rec = tables["recommendation"]
     assert len(rec) == 2 and rec["p"].notna().all()
     for r in rec.itertuples():
@@ -152,7 +167,8 @@ def test_reference_values_beside_ours(campaign_factory, tmp_path):
     ref = tmp_path / "ref.csv"
     ref.write_text("task,metric,model,mean,sd,source\navoid,D,metric,81.5,4.25,paper\n"
                    "avoid,D,visual,90.0,,paper\ngoal,PR,metric,50,1,paper\n")
-    tables = analyze_frame(frame, tmp_path / "out", reference=ref, metrics=["D"])
+    tables = analyze_frame(frame, tmp_path / "out", reference=ref, metrics=["D"],
+                           figures=False)
     d = tables["descriptive"].set_index("model")
     assert d.loc["metric", "ref_mean"] == 81.5 and d.loc["metric", "ref_sd"] == 4.25
     assert d.loc["visual", "ref_mean"] == 90.0 and math.isnan(d.loc["visual", "ref_sd"])
@@ -229,17 +245,12 @@ def test_empty_frame_writes_a_report(tmp_path):
     assert "0 trials" in (tmp_path / "report.md").read_text()
 
 
-def test_report_states_and_keeps_its_provenance(tmp_path):
+def test_report_states_and_keeps_its_provenance(golden_numbers):
     import json
-    from pathlib import Path
 
     import yaml
 
-    from swarmcomm.analysis import analyze
-
-    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
-    analyze(db, tmp_path / "rep")
-    rep = tmp_path / "rep"
+    rep, _ = golden_numbers
     lines = (rep / "report.md").read_text().splitlines()
     assert lines[2].startswith("Campaign: golden (seed 20261216")
     assert lines[4].startswith("Computed by: 1 run(s) from 2026-12-16")
@@ -259,14 +270,20 @@ def test_figures_in_every_requested_format_at_the_requested_resolution(tmp_path)
     from swarmcomm.config import ConfigError
 
     db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
-    tables = analyze(db, tmp_path / "rep", formats="png,pdf,svg", dpi=100, metrics=["NCC"])
+    # SSTK: one task's (follow's) figures, every kind of them
+    tables = analyze(db, tmp_path / "rep", formats="png,pdf,svg", dpi=100, metrics=["SSTK"],
+                     self_contained=True)
+    assert set(tables["figures"]["kind"]) == {"box", "effects", "sweep"}
     for rel in tables["figures"]["path"]:
         assert rel.endswith(".png")  # the report links the PNG
         for fmt in ("png", "pdf", "svg"):
             assert (tmp_path / "rep" / rel).with_suffix(f".{fmt}").stat().st_size > 0
+    html = (tmp_path / "rep" / "report.html").read_text()  # and the page embeds the PNGs
+    assert html.count("src='data:image/png;base64,") == len(tables["figures"])
+    assert "src='data:image/svg" not in html and "application/pdf" not in html
     first = tmp_path / "rep" / tables["figures"]["path"].iloc[0]
     small = Image.open(first).size
-    analyze(db, tmp_path / "rep200", metrics=["NCC"])  # the default: 200 dpi
+    analyze(db, tmp_path / "rep200", metrics=["SSTK"])  # the default: 200 dpi
     big = Image.open(tmp_path / "rep200" / tables["figures"]["path"].iloc[0]).size
     assert big[0] == 2 * small[0] and big[1] == 2 * small[1]
     with pytest.raises(ConfigError, match="figure format"):
@@ -276,34 +293,27 @@ def test_figures_in_every_requested_format_at_the_requested_resolution(tmp_path)
     assert not (tmp_path / "bad").exists()
 
 
-def test_p_values_alignment_and_tests_that_cannot_run(tmp_path):
-    from pathlib import Path
-
-    from swarmcomm.analysis import analyze
-
-    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
-    analyze(db, tmp_path / "rep", metrics=["NCC", "DEG"])
-    md = (tmp_path / "rep" / "report.md").read_text()
-    html = (tmp_path / "rep" / "report.html").read_text()
+def test_p_values_alignment_and_tests_that_cannot_run(golden_numbers):
+    rep, _ = golden_numbers
+    md = (rep / "report.md").read_text()
+    html = (rep / "report.html").read_text()
     assert "p < 0.001" in md and "e-0" not in md.split("p < 0.001")[0][-20:]
     assert "|:---|---:|" in md  # text columns left, numbers right
     assert "<td class='n'>" in html and "<td>metric</td>" in html
-    assert "style='width:" in html  # figures shown at their size in inches
+    # (figures shown at their size: test_report_renders_with_nontrivial_figures)
     # golden has a single n_top level (5): the n_top test cannot run, so no paragraph on it
     assert "Means by n_top" not in md
-    assert "single n_top level" in (tmp_path / "rep" / "tables" / "n_top.csv").read_text()
+    assert "single n_top level" in (rep / "tables" / "n_top.csv").read_text()
 
 
-def test_contents_anchors_links_and_a_self_contained_page(tmp_path):
+def test_contents_anchors_links_and_a_self_contained_page(golden_report):
     import re
-    from pathlib import Path
 
-    from swarmcomm.analysis import analyze
-
-    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
-    analyze(db, tmp_path / "rep", self_contained=True, metrics=["NCC", "PF", "PR", "D", "SSTK"])
-    html = (tmp_path / "rep" / "report.html").read_text()
-    md = (tmp_path / "rep" / "report.md").read_text()
+    # The self-contained golden report of test_report_options.py's LSD case (made once).
+    rep, _ = golden_report(n_top=5, metrics=["PF", "PR", "D", "SSTK", "NCC"], posthoc="lsd",
+                           formats="png", dpi=60, self_contained=True, figures=True)
+    html = (rep / "report.html").read_text()
+    md = (rep / "report.md").read_text()
     ids = re.findall(r"id='([^']+)'", html)
     assert len(ids) == len(set(ids)) and "task-targets" in ids and "targets-pf" in ids
     hrefs = re.findall(r"href='#([^']+)'", html)
@@ -336,14 +346,9 @@ def test_box_plots_draw_every_trial_and_the_mean(tmp_path):
     assert np.array_equal(again.lines[0].get_xdata(), dots.get_xdata())  # seeded jitter
 
 
-def test_glossary_and_axis_units(tmp_path):
-    from pathlib import Path
-
-    from swarmcomm.analysis import analyze
-
-    db = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
-    analyze(db, tmp_path / "rep", metrics=["PR", "D"])
-    md = (tmp_path / "rep" / "report.md").read_text()
+def test_glossary_and_axis_units(golden_numbers):
+    rep, _ = golden_numbers
+    md = (rep / "report.md").read_text()
     glossary = md.split("## Glossary of metrics")[1]
     assert "| PR | percent of agents within the reach radius" in glossary
     assert "| % | higher |" in glossary
@@ -352,3 +357,24 @@ def test_glossary_and_axis_units(tmp_path):
     assert axis_label("D") == "D: dispersion increase (%)"
     assert axis_label("NCC") == "NCC: connected components (components)"
     assert axis_label("PR", "difference in ") == "PR: difference in agents within reach (%)"
+
+
+def test_without_figures_the_same_numbers_and_text_and_no_figure(drawn, tmp_path):
+    frame, with_figures, tables = drawn  # every kind of figure (the test above)
+    bare = analyze_frame(frame, tmp_path / "b", figures=False)
+    assert len(tables["figures"]) > 50 and not tables["sweeps"].empty
+    for name, table in tables.items():
+        if name != "figures":
+            pd.testing.assert_frame_equal(bare[name], table)
+    assert bare["figures"].empty and list(bare["figures"].columns) == TABLE_COLUMNS["figures"]
+    assert not (tmp_path / "b" / "figures").exists()
+    md, html = ((tmp_path / "b" / f"report.{ext}").read_text() for ext in ("md", "html"))
+    assert "](figures/" not in md and "<img" not in html and "figures=False" in md
+    # Every section but the effect-size figures' stays, the sweeps' with their tables.
+    headings = re.findall(r"^#+ .*$", md, re.M)
+    drawn_md = (with_figures / "report.md").read_text()
+    assert headings == [h for h in re.findall(r"^#+ .*$", drawn_md, re.M)
+                        if not h.endswith("pairwise effects")]
+    assert "### targets: PF against the swept parameters" in md
+    assert md.count("| parameter | model | best level |") == 2
+    assert (tmp_path / "b" / "tables" / "figures.csv").is_file()

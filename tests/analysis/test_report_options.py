@@ -4,6 +4,7 @@ anchors, figure formats and the self-contained page."""
 
 from __future__ import annotations
 
+import gc
 import re
 import shutil
 import subprocess
@@ -36,12 +37,30 @@ def _compared(frame: pd.DataFrame, task: str, metric: str, n_top: int):
     return done[metric].to_numpy(float), done["model"].to_numpy(str)
 
 
+#: The methods whose report here draws its figures, in these formats. The figure code takes
+#: any method's pairs table alike (same columns), so the others check their numbers and text
+#: alone (a Games-Howell report with figures: test_cli_posthoc_option; every figure in every
+#: format in a self-contained page: test_analysis_report.py::
+#: test_figures_in_every_requested_format_at_the_requested_resolution).
+DRAWN = {"lsd": ("png",)}
+
+
+def posthoc_report(golden_report, method: str):
+    """The golden report of one post-hoc method (the LSD one is shared with
+    test_analysis_report.py::test_contents_anchors_links_and_a_self_contained_page)."""
+    return golden_report(n_top=5, metrics=METRICS, posthoc=method,
+                         formats=",".join(DRAWN.get(method, ("png",))), dpi=60,
+                         self_contained=True, figures=method in DRAWN)
+
+
 @pytest.mark.parametrize("method", POSTHOC_METHODS)
-def test_every_posthoc_option_end_to_end(method, golden_frame, tmp_path):
-    out = tmp_path / "rep"
-    formats = ("png", "pdf", "svg") if method == "lsd" else ("png",)  # every format once
-    tables = analyze(GOLDEN, out, n_top=5, metrics=METRICS, posthoc=method,
-                     formats=",".join(formats), dpi=60, self_contained=True)
+def test_every_posthoc_option_end_to_end(method, golden_frame, golden_report, monkeypatch):
+    # statsmodels' Holm adjustment (Dunn's test beside Tukey, Holm and Games-Howell) runs a full
+    # garbage collection on every call: a tenth of a second or more each in this long-lived
+    # process, seconds per report and as many for the references below. It frees memory only.
+    monkeypatch.setattr(gc, "collect", lambda generation=2: 0)
+    out, tables = posthoc_report(golden_report, method)
+    formats = DRAWN.get(method, ())
     post = tables["posthoc"]
     assert not post.empty and set(post["method"]) == {method}
     for (task, metric), rows in post.groupby(["task", "metric"]):
@@ -64,10 +83,12 @@ def test_every_posthoc_option_end_to_end(method, golden_frame, tmp_path):
     assert set(tables["recommendation"]["posthoc"]) == {method}
     # every figure exists in every format, the effect-size figures among them
     figs = tables["figures"]
-    assert set(figs["kind"]) == {"box", "effects", "sweep"}  # sweeps: N and p_drop
+    kinds = {"box", "effects", "sweep"} if formats else set()  # sweeps: N and p_drop
+    assert set(figs["kind"]) == kinds
     for rel in figs["path"]:
         for fmt in formats:
             assert (out / rel).with_suffix(f".{fmt}").stat().st_size > 0
+    assert (out / "figures").is_dir() == bool(formats)
     # every anchor resolves, in the page and in the Markdown
     html = (out / "report.html").read_text()
     md = (out / "report.md").read_text()
@@ -75,7 +96,8 @@ def test_every_posthoc_option_end_to_end(method, golden_frame, tmp_path):
     assert len(ids) == len(set(ids))
     assert set(re.findall(r"href='#([^']+)'", html)) <= set(ids)
     assert set(re.findall(r"\]\(#([^)]+)\)", md)) <= set(re.findall(r'<a id="([^"]+)"></a>', md))
-    assert "assumptions-of-the-anova" in ids and "follow-pairwise-effects" in ids
+    assert "assumptions-of-the-anova" in ids
+    assert ("follow-pairwise-effects" in ids) == bool(formats)  # the effect-size figure's
     # self-contained: nothing refers to another file
     assert not re.findall(r"(?:src|href)='(?!data:|#)", html)
     assert "Kruskal-Wallis: H(" in md and "Assumptions: Levene" in md
@@ -102,10 +124,10 @@ def test_latex_tables_compile(tmp_path):
     assert (tex / "tables.pdf").stat().st_size > 10_000
 
 
-def test_numbers_unchanged_by_the_library_statistics(tmp_path):
+def test_numbers_unchanged_by_the_library_statistics(golden_numbers):
     """ANOVA and Fisher's LSD now come from scipy and scikit-posthocs; the report of the golden
     campaign written before that change (tests/data/golden_report) is reproduced."""
-    tables = analyze(GOLDEN, tmp_path / "rep")
+    _, tables = golden_numbers  # the default options; the figures do not change a number
     old = pd.read_csv(DATA / "golden_report" / "anova.csv")
     new = tables["anova"].merge(old, on=["task", "metric"], suffixes=("", "_old"))
     assert len(new) == len(old) == len(tables["anova"])

@@ -63,6 +63,19 @@ def slow(tmp_path: Path) -> Path:
     return write_campaign(tmp_path, SLOW, "slow.yaml")
 
 
+@pytest.fixture(scope="session")
+def slow_reference(tmp_path_factory) -> Path:
+    """The SLOW campaign run in process, uninterrupted, once: the database the interrupted,
+    killed and distributed runs of it must equal (read only)."""
+    from swarmcomm.campaign.design import load_campaign
+    from swarmcomm.campaign.runner import run_campaign
+
+    folder = tmp_path_factory.mktemp("slow_reference")
+    db = folder / "reference.sqlite"
+    run_campaign(load_campaign(write_campaign(folder, SLOW, "slow.yaml")), db, workers=0)
+    return db
+
+
 def _same(a, b) -> bool:
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True

@@ -61,9 +61,8 @@ def test_unreachable_scheduler(tiny, tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.slow
-def test_killed_worker_has_its_batch_rerun(cluster, slow, tmp_path):
-    reference = tmp_path / "reference.sqlite"
-    run_campaign(load_campaign(slow), reference, workers=0)
+def test_killed_worker_has_its_batch_rerun(cluster, slow, slow_reference, tmp_path):
+    reference = slow_reference
     db = tmp_path / "dask.sqlite"
     result = {}
 
@@ -170,9 +169,9 @@ def test_a_worker_with_other_code_is_refused_at_connect(altered, tiny, tmp_path,
 
 @pytest.mark.slow
 def test_a_late_joiner_with_other_code_is_refused_and_its_batches_rerun(altered, slow,
+                                                                       slow_reference,
                                                                        tmp_path):
-    reference = tmp_path / "reference.sqlite"
-    run_campaign(load_campaign(slow), reference, workers=0)
+    reference = slow_reference
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=":0", worker_dashboard_address=None,
                                   silence_logs=40) as c:

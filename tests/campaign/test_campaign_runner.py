@@ -150,9 +150,8 @@ def _integrity(db: Path) -> str:
         return conn.execute("PRAGMA integrity_check").fetchone()[0]
 
 
-def test_sigkill_then_resume_equals_uninterrupted(slow, tmp_path):
-    reference = tmp_path / "reference.sqlite"
-    run_campaign(load_campaign(slow), reference, workers=0)
+def test_sigkill_then_resume_equals_uninterrupted(slow, slow_reference, tmp_path):
+    reference = slow_reference
     total = count_rows(reference)
     db = tmp_path / "killed.sqlite"
     for at_least in (1, total // 2):  # kill -9 twice, at different points
@@ -219,11 +218,10 @@ def _pool_workers() -> list[int]:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
-def test_killed_pool_worker_has_its_batch_rerun(slow, tmp_path):
+def test_killed_pool_worker_has_its_batch_rerun(slow, slow_reference, tmp_path):
     import threading
 
-    reference = tmp_path / "reference.sqlite"
-    run_campaign(load_campaign(slow), reference, workers=0)
+    reference = slow_reference
     db = tmp_path / "results.sqlite"
     result = {}
     thread = threading.Thread(target=lambda: result.update(
@@ -242,11 +240,10 @@ def test_killed_pool_worker_has_its_batch_rerun(slow, tmp_path):
 
 
 @pytest.mark.slow
-def test_worker_killed_before_its_first_batch_has_it_rerun(slow, tmp_path):
+def test_worker_killed_before_its_first_batch_has_it_rerun(slow, slow_reference, tmp_path):
     import threading
 
-    reference = tmp_path / "reference.sqlite"
-    run_campaign(load_campaign(slow), reference, workers=0)
+    reference = slow_reference
     db = tmp_path / "results.sqlite"
     result = {}
     thread = threading.Thread(target=lambda: result.update(
