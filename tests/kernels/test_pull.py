@@ -61,3 +61,15 @@ def test_within_equals_numpy(scene, radius):
     if point.ndim == 3:
         point = point[:, 0] if point.shape[1] else np.zeros((len(pos), 2))
     np.testing.assert_array_equal(within(pos, point, radius), within_numpy(pos, point, radius))
+
+
+def test_pull_broadcasts_and_takes_weights_as_numpy_does():
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0, 100, (3, 7, 2))
+    point = rng.uniform(0, 100, (1, 2))  # one point for every trial
+    weights = rng.uniform(0, 2, (3, 7))  # a float mask: a weight per agent
+    for mask in (None, weights, rng.random((3, 7)) < 0.5, rng.random((1, 7)) < 0.5):
+        np.testing.assert_array_equal(pull(pos, point, 0.8, mask),
+                                      pull_numpy(pos, np.broadcast_to(point, (3, 2)), 0.8, mask))
+    np.testing.assert_array_equal(within(pos, point, 40.0),
+                                  within_numpy(pos, np.broadcast_to(point, (3, 2)), 40.0))

@@ -149,6 +149,7 @@ def percent_found(found: np.ndarray) -> np.ndarray:
 def within(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
     """[B, N] bool: agents within ``radius`` (inclusive) of ``point`` [B, 2]. pos [B, N, 2]."""
     out = np.empty(pos.shape[:2], np.bool_)
+    point = np.broadcast_to(point, (pos.shape[0], 2))  # numpy's broadcasting (or its error)
     within_batch(np.ascontiguousarray(pos, np.float64), np.ascontiguousarray(point, np.float64),
                  float(radius), out)
     return out
