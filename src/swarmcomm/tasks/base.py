@@ -325,14 +325,16 @@ def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | N
     target = point[:, None, :] if point.ndim == 2 else point
     if target.shape[0] != pos.shape[0] or target.shape[1] not in (1, pos.shape[1]):
         target = np.broadcast_to(target, pos.shape)  # numpy's broadcasting (or its error)
-    out = np.empty_like(pos)
-    every = np.zeros((len(pos), 0), np.bool_)
+    mask = None if mask is None else np.asarray(mask)
     boolean = mask is not None and mask.dtype == np.bool_
-    kernel_mask = np.ascontiguousarray(np.broadcast_to(mask, pos.shape[:2])) if boolean else every
+    # [B, 0] tells the kernel "every agent"; a non-boolean mask weighs the result below.
+    kernel_mask = (np.ascontiguousarray(np.broadcast_to(mask, pos.shape[:2])) if boolean
+                   else np.zeros((len(pos), 0), np.bool_))
+    out = np.empty_like(pos)
     pull_batch(pos, np.ascontiguousarray(target, np.float64), float(weight), kernel_mask,
                bool(away), out)
     if mask is not None and not boolean:  # a weight per agent: f * mask, as numpy would
-        out *= np.asarray(mask)[..., None]
+        out *= mask[..., None]
     return out
 
 
