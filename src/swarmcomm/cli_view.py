@@ -38,14 +38,14 @@ def cmd_view(args: argparse.Namespace, overrides: dict[str, Any]) -> int:
     if args.stride is not None:
         params["stride"] = args.stride
     req = run_request({}, base=params)  # bad values: one message, exit code 2
-    if args.out:
+    if args.out is not None:  # an empty --out is refused, never taken as "serve"
         from swarmcomm.files import check_output_path
         from swarmcomm.view.page import write_html
         from swarmcomm.view.record import record_trial
 
+        check_output_path(args.out)
         if not str(args.out).lower().endswith((".html", ".htm")):
             raise ConfigError(f"--out must name an .html file, got {args.out!r}", field="out")
-        check_output_path(args.out)
         rec = record_trial(req.cfg, req.seed, stride=req.stride)
         path = write_html(rec, args.out)
         size = path.stat().st_size / 1e6
@@ -57,14 +57,16 @@ def cmd_view(args: argparse.Namespace, overrides: dict[str, Any]) -> int:
     _web_stack()
     from swarmcomm.view.server import bind, create_app, serve
 
-    app = create_app(params)
+    # the page answers to its own address only (DNS rebinding): --host and --allow-host names
+    app = create_app(params, hosts=[args.host, *args.allow_host])
     sock = bind(args.host, args.port)
     host, port = sock.getsockname()[:2]
     shown = f"[{host}]" if ":" in host else host
     url = f"http://{shown}:{port}/"
     if not _loopback(args.host):
         print(f"swarmcomm view: warning: listening on {args.host}: anyone who can reach it can "
-              "run trials here (there is no authentication)", file=sys.stderr)
+              "open the page and run trials here (there is no authentication)",
+              file=sys.stderr)
 
     def started() -> None:
         print(f"swarmcomm view: serving {url} (Ctrl-C to stop)", flush=True)
@@ -109,6 +111,10 @@ def add_view(sub, add_config_options: Callable[..., None],
                    "this machine only]")
     p.add_argument("--port", type=int, default=8765, help="port to listen on (0: any free "
                    "one) [8765]")
+    p.add_argument("--allow-host", metavar="NAME", action="append", default=[],
+                   help="a further name the server answers to in the Host header (e.g. this "
+                   "machine's name with --host 0.0.0.0; repeatable) [127.0.0.1, localhost, "
+                   "[::1] and --host only]")
     p.add_argument("--out", metavar="FILE.html", default=None, help="write the trial as one "
                    "self-contained HTML file (no server, works offline) instead of serving")
     p.add_argument("--stride", type=int, default=None, help="iterations between shown frames "

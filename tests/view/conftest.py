@@ -22,17 +22,16 @@ CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-
 class LiveServer:
     """The viewer's app served by uvicorn on a thread of this process, on a free port."""
 
-    def __init__(self, defaults: dict) -> None:
-        import uvicorn
+    def __init__(self, defaults: dict, **options) -> None:
+        from swarmcomm.view.server import bind, create_app, make_server
 
-        from swarmcomm.view.server import bind, create_app
-
-        self.app = create_app(defaults)
+        self.app = create_app(defaults, **options)
         self.runner = self.app.state.runner
+        self.token = self.app.state.token  # what the page sends with every /api/ request
         self.sock = bind("127.0.0.1", 0)
-        self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}/"
-        self.server = uvicorn.Server(uvicorn.Config(self.app, log_level="warning",
-                                                    lifespan="on"))
+        self.port = self.sock.getsockname()[1]
+        self.url = f"http://127.0.0.1:{self.port}/"
+        self.server = make_server(self.app)  # the limits `swarmcomm view` serves with
         self.thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self.sock]},
                                        daemon=True)
         self.thread.start()

@@ -16,15 +16,24 @@ import pytest
 from swarmcomm.cli import main
 
 
-def request(url: str, body=None, raw: bytes | None = None) -> tuple[int, dict]:
+def request(server, path: str, body=None, raw: bytes | None = None) -> tuple[int, dict]:
+    """A request to the live server as its page sends it (the session's token; a POST of
+    JSON)."""
     data = raw if raw is not None else None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(url, data=data, method="POST" if data is not None else "GET",
-                                 headers={"Content-Type": "application/json"})
+    headers = {"X-Swarmcomm-Token": server.token}
+    if data is not None:
+        headers["Content-Type"] = "application/json"
+    req = urllib.request.Request(server.url + path, data=data,
+                                 method="POST" if data is not None else "GET", headers=headers)
     try:
         with urllib.request.urlopen(req, timeout=120) as r:
             return r.status, json.loads(r.read())
     except urllib.error.HTTPError as err:
-        return err.code, json.loads(err.read())
+        text = err.read()
+        try:
+            return err.code, json.loads(text)
+        except ValueError:  # Starlette's own answers (405) are text
+            return err.code, {"error": text.decode()}
 
 
 @pytest.mark.parametrize("body,status,needle", [
@@ -42,28 +51,29 @@ def request(url: str, body=None, raw: bytes | None = None) -> tuple[int, dict]:
     ([1, 2], 400, "JSON object"),
 ])
 def test_bad_parameters_get_400_and_a_message(live_server, body, status, needle):
-    code, out = request(live_server.url + "api/run", body)
+    code, out = request(live_server, "api/run", body)
     assert code == status and needle in out["error"], out
 
 
 def test_bad_requests_of_every_route(live_server):
-    url = live_server.url
-    code, out = request(url + "api/run", raw=b"{not json")
+    code, out = request(live_server, "api/run", raw=b"{not json")
     assert code == 400 and "JSON" in out["error"]
-    code, out = request(url + "api/run?N=abc")
+    code, out = request(live_server, "api/run", {"N": "abc"})
     assert code == 400 and "'N'" in out["error"]
-    code, out = request(url + "api/links?run=nope&model=visual&start=0&stop=1")
+    code, out = request(live_server, "api/run?N=20&steps=10")  # a GET never starts a run
+    assert code == 405
+    code, out = request(live_server, "api/links?run=nope&model=visual&start=0&stop=1")
     assert code == 404 and "unknown run" in out["error"]
-    code, good = request(url + "api/run?N=20&steps=10")
+    code, good = request(live_server, "api/run", {"N": 20, "steps": 10})
     assert code == 200 and good["N"] == 20 and good["frames"] == 11
     run = good["run"]
     for query, needle in [("model=nope&start=0&stop=1", "unknown communication model"),
                           ("model=metric&start=5&stop=2", "frame range"),
                           ("model=metric&start=0&stop=99", "frame range"),
                           ("model=metric&start=x&stop=2", "'start'")]:
-        code, out = request(url + f"api/links?run={run}&{query}")
+        code, out = request(live_server, f"api/links?run={run}&{query}")
         assert code == 400 and needle in out["error"], (query, out)
-    code, out = request(url + f"api/links?run={run}&model=metric&start=0&stop=11")
+    code, out = request(live_server, f"api/links?run={run}&model=metric&start=0&stop=11")
     assert code == 200 and out["model"] == "metric" and out["stop"] == 11
 
 
@@ -87,12 +97,12 @@ def _children() -> int:
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
 def test_rapid_reruns_supersede_and_do_not_leak(live_server):
-    url = live_server.url + "api/run"
     counts = live_server.runner.counts
 
     def burst(ns):
         with ThreadPoolExecutor(8) as pool:
-            return list(pool.map(lambda n: request(url, {"N": n, "steps": 60})[0], ns))
+            return list(pool.map(lambda n: request(live_server, "api/run",
+                                                   {"N": n, "steps": 60})[0], ns))
 
     burst(range(20, 36))  # warm up: kernels, caches, the worker threads
     rss, threads, tasks = _rss_kib(), threading.active_count(), len(os.listdir("/proc/self/task"))
@@ -104,7 +114,8 @@ def test_rapid_reruns_supersede_and_do_not_leak(live_server):
     finished = counts["finished"] - before["finished"]
     assert superseded == codes.count(409) and finished == codes.count(200)
     assert superseded >= 20, counts  # runs were cut short or skipped, not queued
-    code, out = request(url, {"N": 77, "steps": 30})  # the server still answers the newest
+    # the server still answers the newest
+    code, out = request(live_server, "api/run", {"N": 77, "steps": 30})
     assert code == 200 and out["N"] == 77
     assert len(live_server.runner._runs) <= 2
     assert _rss_kib() - rss < 300 * 1024  # KiB: generous; a leak of the recordings is more

@@ -7,7 +7,10 @@
 - :mod:`~swarmcomm.view.data`: the JSON the page reads (typed arrays in base64);
 - :mod:`~swarmcomm.view.params`: a run's parameters, validated, and the page's sliders;
 - :mod:`~swarmcomm.view.page`: the page, everything inline; :func:`write_html`;
-- :mod:`~swarmcomm.view.server`: the Starlette app (uvicorn serves it).
+- :mod:`~swarmcomm.view.server`: the Starlette app (uvicorn serves it);
+- :mod:`~swarmcomm.view.guard`: what the server accepts (Host, Origin, the session's token,
+  the content type, the HTTP version, the body's size and time).
 
-The web stack (starlette, uvicorn) is imported by :mod:`~swarmcomm.view.server` alone.
+The web stack (starlette, uvicorn) is imported by :mod:`~swarmcomm.view.server` and
+:mod:`~swarmcomm.view.guard` alone.
 """

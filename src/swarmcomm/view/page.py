@@ -2,9 +2,10 @@
 
 The page is ``static/viewer.html`` with ``viewer.css`` and the scripts (``viewer_data.js``:
 decoding and lines of sight; ``viewer_draw.js``: the canvas; ``viewer_ui.js``: controls and
-playback) pasted in, and a boot object as JSON: in server mode the starting parameters (the
-page asks ``/api/run`` for the trial), in a self-contained file the trial itself
-(:func:`write_html`), which then plays with the network off.
+playback) pasted in, and a boot object as JSON: in server mode the starting parameters and the
+session's token (the page asks ``/api/run`` for the trial, sending the token), in a
+self-contained file the trial itself (:func:`write_html`), which then plays with the network
+off.
 """
 
 from __future__ import annotations
@@ -43,11 +44,13 @@ def _params(req: RunRequest) -> dict[str, Any]:
     return out
 
 
-def server_boot(first: RunRequest) -> dict[str, Any]:
-    """The boot object of the served page: its starting parameters and choices."""
+def server_boot(first: RunRequest, token: str = "") -> dict[str, Any]:
+    """The boot object of the served page: its starting parameters and choices, and the
+    session's token, which the page sends with every request to the server
+    (:mod:`swarmcomm.view.guard`)."""
     return {"mode": "server", "version": __version__, "params": _params(first),
             "sliders": sliders(first.cfg), "tasks": task_names(), "models": model_names(),
-            "trial": None}
+            "trial": None, "token": token}
 
 
 def file_boot(rec: Recording) -> dict[str, Any]:

@@ -5,7 +5,11 @@ A request names the task, the model, the seed and any configuration field by its
 campaign files do. :func:`run_request` checks them with :func:`swarmcomm.configure.make_config`
 (a bad value raises :class:`~swarmcomm.errors.ConfigError` naming the field, which the server
 answers with 400) and refuses, beside, what a JSON body can get wrong that a command line
-cannot (a boolean or a list for a number) and runs too large to stay interactive.
+cannot (a boolean or a list for a number) and runs too large to stay interactive: every request
+is bounded in the work and memory it may ask for (:data:`MAX_N` agents, :data:`MAX_STEPS`
+iterations, :data:`MAX_AGENT_STEPS` agent-iterations, :data:`MAX_AGENT_FRAMES` recorded
+agent-frames, :data:`MAX_ENTITIES` obstacles or targets), so that no page, slider or script
+can start a run of hours or of gigabytes. `swarmcomm simulate` runs larger trials.
 """
 
 from __future__ import annotations
@@ -19,11 +23,20 @@ from swarmcomm.config import TrialConfig
 from swarmcomm.configure import flat_fields, make_config
 from swarmcomm.errors import ConfigError
 
-__all__ = ["RunRequest", "run_request", "sliders", "SLIDERS", "MAX_N", "MAX_STEPS"]
+__all__ = ["RunRequest", "run_request", "sliders", "SLIDERS", "MAX_N", "MAX_STEPS",
+           "MAX_AGENT_STEPS", "MAX_AGENT_FRAMES", "MAX_ENTITIES"]
 
 #: Largest swarm and trial the viewer runs (`swarmcomm simulate` runs larger ones).
 MAX_N = 5000
 MAX_STEPS = 20_000
+#: Largest N * steps of one run: the N slider's top (2000) over the longest default trial
+#: (follow, 2000 iterations), about a minute for the visual model on one core.
+MAX_AGENT_STEPS = 4_000_000
+#: Largest N * shown frames of one run (an explicit stride; the automatic one keeps 400,000):
+#: positions, headings and links of every frame stay in memory.
+MAX_AGENT_FRAMES = 2_000_000
+#: Largest number of obstacles (N_o) or targets (N_t): each is a body every agent tests.
+MAX_ENTITIES = 1000
 
 #: The page's sliders: flat name -> (low, high, step); N, the zone radii, the models'
 #: parameters (px, px, rad, count).
@@ -114,7 +127,30 @@ def run_request(params: Mapping[str, Any], *, base: Mapping[str, Any] | None = N
     if cfg.steps > MAX_STEPS:
         raise ConfigError(f"invalid value for 'steps': the viewer runs at most {MAX_STEPS} "
                           f"iterations (got {cfg.steps})", field="steps")
+    _check_work(cfg, stride)
     return RunRequest(cfg=cfg, seed=seed, stride=stride)
+
+
+def _check_work(cfg: TrialConfig, stride: int | None) -> None:
+    """Refuse a run whose work or recording is too large (the message names a field)."""
+    n, steps = cfg.swarm.N, cfg.steps
+    if n * steps > MAX_AGENT_STEPS:
+        raise ConfigError(f"invalid value for 'steps': the viewer runs at most "
+                          f"{MAX_AGENT_STEPS:,} agent-iterations (N * steps; got {n} * {steps} "
+                          f"= {n * steps:,}): lower N or steps", field="steps")
+    if stride is not None:
+        frames = len(range(0, steps + 1, stride)) + (steps % stride != 0)
+        if n * frames > MAX_AGENT_FRAMES:
+            least = math.ceil((steps + 1) / max(1, MAX_AGENT_FRAMES // n - 1))
+            raise ConfigError(f"invalid value for 'stride': the viewer keeps at most "
+                              f"{MAX_AGENT_FRAMES:,} agent-frames (N * frames; got {n} * "
+                              f"{frames} = {n * frames:,}): a stride of at least {least} "
+                              "(or automatic)", field="stride")
+    for name in ("N_o", "N_t"):
+        value = getattr(cfg.params, name, None)
+        if value is not None and value > MAX_ENTITIES:
+            raise ConfigError(f"invalid value for '{name}': the viewer runs at most "
+                              f"{MAX_ENTITIES} (got {value})", field=name)
 
 
 def sliders(cfg: TrialConfig) -> list[dict[str, Any]]:

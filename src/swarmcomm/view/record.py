@@ -19,6 +19,7 @@ import numpy as np
 
 from swarmcomm.config import TrialConfig
 from swarmcomm.drawing import obstacles as drawn_obstacles
+from swarmcomm.errors import ConfigError
 from swarmcomm.render import view_of
 from swarmcomm.stepper import Frame, Stepper
 from swarmcomm.tasks.base import get_task
@@ -114,7 +115,8 @@ def choose_stride(steps: int, n: int, budget: int = AGENT_FRAMES) -> int:
 
 def record_trial(cfg: TrialConfig, seed: int, *, stride: int | None = None,
                  cancel: Callable[[], bool] | None = None,
-                 progress: Callable[[int], None] | None = None) -> Recording:
+                 progress: Callable[[int], None] | None = None,
+                 max_links: int | None = None) -> Recording:
     """Run one trial and record every ``stride``-th iteration and the last.
 
     Parameters
@@ -129,6 +131,10 @@ def record_trial(cfg: TrialConfig, seed: int, *, stride: int | None = None,
         Asked after every iteration; True stops the run with :class:`Superseded`.
     progress
         Called with the iteration reached, after every iteration.
+    max_links
+        Most links N_i(t) kept over all frames (None: no bound); more stop the run with a
+        :class:`~swarmcomm.errors.ConfigError` naming ``stride`` (a dense graph of thousands
+        of agents is gigabytes over a few hundred frames).
 
     Returns
     -------
@@ -159,7 +165,7 @@ def record_trial(cfg: TrialConfig, seed: int, *, stride: int | None = None,
     roi: list[Frame] = []
     obstacles = np.zeros((0, 3))
     roi_every = max(1, n_frames // _ROI_FRAMES)
-    k = 0
+    k = kept = 0
     for t in range(steps + 1):
         run.communicate()
         if k < n_frames and shown[k] == t:
@@ -169,6 +175,12 @@ def record_trial(cfg: TrialConfig, seed: int, *, stride: int | None = None,
             occ[k] = frame.occluders
             g = run.graph
             indptr[k] = g.indptr[0]
+            kept += int(g.indptr[0, -1])
+            if max_links is not None and kept > max_links:
+                raise ConfigError(f"invalid value for 'stride': the trial's links exceed "
+                                  f"{max_links:,} over its frames (at frame {k} of {n_frames}):"
+                                  " raise the stride or narrow the model's range",
+                                  field="stride")
             indices.append(g.indices[0, : g.indptr[0, -1]].copy())
             glyph_list, colours[k], note = frame_shapes(frame, cfg, palette)
             key = repr(glyph_list)

@@ -12,6 +12,8 @@
   const ctx = canvas.getContext("2d", {alpha: false});
   const view = new SC.View();
   const CHUNK = 16;  // frames of links per request
+  // the server answers /api/ only with its session's token, which it wrote into this page
+  const API = {headers: {"X-Swarmcomm-Token": boot.token || ""}};
   const state = {
     mode: boot.mode, frame: 0, t: 0, playing: false, speed: 30, loop: true,
     n: 0, drawn: 0, pairs: 0, selected: -1, highlighted: [], occluded: [], visible: [],
@@ -80,7 +82,7 @@
         const run = trial.run;
         const url = `api/links?run=${encodeURIComponent(run)}&model=${encodeURIComponent(model)}` +
           `&start=${start}&stop=${stop}`;
-        fetch(url).then((r) => r.ok ? r.json() : Promise.reject(r.status)).then((json) => {
+        fetch(url, API).then((r) => r.ok ? r.json() : Promise.reject(r.status)).then((json) => {
           if (trial && trial.run === run && links[model] === store) {
             store.add(json);
             dirty = true;
@@ -389,12 +391,13 @@
     $("busy").hidden = false; $("busy").textContent = "running…";
     const poll = setInterval(async () => {
       try {
-        const s = await (await fetch("api/status")).json();
+        const s = await (await fetch("api/status", API)).json();
         if (my === seq && s.running) $("busy").textContent = `running… t = ${s.t} / ${s.steps}`;
       } catch (e) { /* the run's answer tells */ }
     }, 300);
     try {
-      const r = await fetch("api/run", {method: "POST", headers: {"Content-Type": "application/json"},
+      const r = await fetch("api/run", {method: "POST",
+        headers: Object.assign({"Content-Type": "application/json"}, API.headers),
         body: JSON.stringify(state.params), signal: controller.signal});
       const json = await r.json();
       if (my !== seq) return;
