@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from swarmcomm.errors import ConfigError
-from swarmcomm.files import atomic_file, staged_folder
+from swarmcomm.files import atomic_file, is_temporary, staged_folder
 
 CAMPAIGN = """
 name: atomic
@@ -61,7 +61,7 @@ def test_atomic_file_keeps_the_old_file_when_writing_fails(tmp_path):
 
 
 def test_output_paths_that_cannot_be_files_are_refused(tmp_path):
-    with pytest.raises(ConfigError, match="names a directory"), atomic_file(tmp_path):
+    with pytest.raises(ConfigError, match="it is a folder"), atomic_file(tmp_path):
         pass
     with pytest.raises(ConfigError, match="does not exist"), atomic_file(tmp_path / "no" / "x"):
         pass
@@ -116,6 +116,10 @@ def test_kill_during_export_leaves_the_old_file_or_the_whole_new_one(db, tmp_pat
         else:
             assert old is None
         out.unlink(missing_ok=True)
+    # A kill leaves at most its own hidden temporary; the next export of the same file removes
+    # it (its process is gone) and leaves none of its own.
+    assert _cli("export", str(db), "--out", str(out)).returncode == 0
+    assert not [p.name for p in tmp_path.iterdir() if is_temporary(p.name)]
 
 
 @pytest.mark.slow
@@ -140,6 +144,10 @@ def test_kill_during_analyze_leaves_the_old_report_or_none(db, tmp_path):
             assert not report.exists() or report.read_text().startswith("the report of another")
             if report.exists():
                 assert (out / "figures" / "other.png").exists()
+    # The staging folders and swapped entries of the killed runs go with the next report.
+    assert _cli("analyze", str(db), "--out", str(out)).returncode == 0
+    assert not [p.name for p in out.iterdir() if is_temporary(p.name)]
+    assert (out / "report.md").read_text() == want
 
 
 def test_out_naming_a_directory_is_one_line_and_exit_2(db, tmp_path):

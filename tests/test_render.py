@@ -200,6 +200,7 @@ def _assert_sheet_size(size, *, panel: int, cols: int, rows: int) -> None:
 
 
 def test_figure_tasks_defaults(tmp_path):
+    (tmp_path / "fig").mkdir()  # outputs never create their folder (swarmcomm.files)
     out = figure_tasks(tmp_path / "fig" / "tasks.png")
     with Image.open(out) as im:
         _assert_sheet_size(im.size, panel=400, cols=3, rows=6)  # the study's six tasks

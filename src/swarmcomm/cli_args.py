@@ -13,9 +13,10 @@ __all__ = ["add_db", "db_of"]
 def add_db(parser: argparse.ArgumentParser, help: str = "the campaign's SQLite results "
            "database") -> None:
     """A results database given either way: ``cmd DB`` or ``cmd --db DB``."""
-    parser.add_argument("db_pos", nargs="?", type=Path, default=None, metavar="DB.sqlite",
+    # Plain strings: ``Path("")`` would turn an empty argument into the current folder.
+    parser.add_argument("db_pos", nargs="?", default=None, metavar="DB.sqlite",
                         help=help + " (or --db)")
-    parser.add_argument("--db", type=Path, default=None, metavar="DB.sqlite", help=help)
+    parser.add_argument("--db", default=None, metavar="DB.sqlite", help=help)
 
 
 def db_of(args: argparse.Namespace) -> Path:
@@ -25,4 +26,7 @@ def db_of(args: argparse.Namespace) -> Path:
         raise ConfigError("no results database given (DB.sqlite or --db DB.sqlite)", field="db")
     if pos is not None and opt is not None and pos != opt:
         raise ConfigError(f"two results databases given ({pos} and --db {opt})", field="db")
-    return opt if opt is not None else pos
+    given = opt if opt is not None else pos
+    if not given.strip():
+        raise ConfigError("the results database's path is empty", field="db")
+    return Path(given)

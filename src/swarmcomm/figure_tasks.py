@@ -16,7 +16,7 @@ from typing import Any
 
 from swarmcomm import legend
 from swarmcomm.config import ConfigError
-from swarmcomm.files import atomic_file
+from swarmcomm.files import atomic_file, check_output_path
 from swarmcomm.render import _status, draw_frame, view_of
 from swarmcomm.tasks.base import get_task
 
@@ -33,21 +33,24 @@ _TITLE_PX = 44
 _LEGEND_PT = 8.0
 
 
-def check_formats(out: Path, formats: Sequence[str] | None, what: str) -> tuple[str, ...]:
+def check_formats(out: Path, formats: Sequence[str] | None, what: str,
+                  inputs: Sequence[str | Path] = ()) -> tuple[str, ...]:
     """The formats to write (default: ``out``'s suffix); :class:`ConfigError` for any but
-    :data:`FORMATS`."""
+    :data:`FORMATS`, or for a file of them that cannot be written
+    (:func:`swarmcomm.files.check_output_path`, never over one of ``inputs``)."""
     formats = tuple(formats) if formats else (out.suffix.lower().lstrip(".") or "png",)
     bad = [f for f in formats if f not in FORMATS]
     if bad:
         raise ConfigError(f"cannot draw {what} as {', '.join(bad)}: use png, pdf or svg",
                           field="format")
+    for fmt in formats:  # every file it will write, before the drawing starts
+        check_output_path(out.with_suffix(f".{fmt}"), inputs=inputs)
     return formats
 
 
 def write_figure(fig: Any, out: Path, formats: Sequence[str], dpi: int) -> Path:
     """Save ``fig`` as ``out`` with each format's suffix, each file atomically
     (:func:`swarmcomm.files.atomic_file`); the path of the first format."""
-    out.parent.mkdir(parents=True, exist_ok=True)
     for fmt in formats:
         with atomic_file(out.with_suffix(f".{fmt}")) as tmp:
             fig.savefig(tmp, dpi=dpi, facecolor="white")
@@ -78,7 +81,8 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
     N, seed, steps, **factors
         Passed to :func:`swarmcomm.simulate.simulate`.
     at
-        The iteration shown in every panel (clipped to each task's ``steps``).
+        The iteration shown in every panel, from 0 to the longest row's ``steps`` (a shorter
+        row shows its last iteration).
     panel
         Panel size (title included), pixels at 100 dpi: the sheet is ``panel * len(models)``
         wide and ``(panel + strip) * len(tasks)`` high, ``strip`` the height of the tallest
@@ -113,14 +117,19 @@ def figure_tasks(out: str | Path, *, models: Sequence[str] = ("metric", "topolog
     if not models or not tasks:
         raise ConfigError("figure_tasks needs at least one model and one task")
     panel = int(panel)
-    if panel < 100:
-        raise ConfigError(f"panel must be >= 100 px, got {panel}")
+    if not 100 <= panel <= 10_000:  # a sheet of 10,000 px panels is already 30,000 px wide
+        raise ConfigError(f"panel must be from 100 to 10,000 px, got {panel}", field="panel")
     formats = check_formats(out, formats, "the figure of tasks")
+    lengths = [int(steps) if steps is not None else get_task(t).sheet_steps for t in tasks]
+    if at is not None:
+        # One iteration for every row: a shorter row shows its last, none may be past all.
+        if isinstance(at, bool) or int(at) != at or not 0 <= at <= max(lengths):
+            raise ConfigError(f"at must be an integer from 0 to {max(lengths)} (the longest "
+                              f"row's trial), got {at}", field="at")
 
     rows = []  # per task: (results, frames, view)
-    for task in tasks:
+    for task, n_steps in zip(tasks, lengths, strict=True):
         spec = get_task(task)
-        n_steps = int(steps) if steps is not None else spec.sheet_steps
         cfg = make_config(task, model=models[0], N=N, steps=n_steps, **factors)
         t = spec.sheet_at(cfg, n_steps) if at is None else min(int(at), n_steps)
         results = [simulate(task, model=m, seed=seed, N=N, steps=n_steps, record=[t],

@@ -403,7 +403,6 @@ def render(result: TrialResult, path: str | Path, *, at: int | None = None, fps:
     bottom = max((top + (20 if suffix == ".png" else 6)) / size, 0.05)  # room for the ticks
     side = 0.93 - bottom
     ax = fig.add_axes((0.07 + (0.88 - side) / 2, bottom, side, side))
-    path.parent.mkdir(parents=True, exist_ok=True)
 
     drawn: list[Any] = []
 

@@ -61,8 +61,9 @@ def check_path(path: str | os.PathLike) -> Path:
     if out.suffix.lower() not in SUFFIXES:
         raise ConfigError(f"cannot save a trajectory to {out.name!r}: use a .parquet or .nc "
                           "file", field="save")
-    if not out.parent.is_dir():
-        raise ConfigError(f"directory of --save does not exist: {out.parent}", field="save")
+    from swarmcomm.files import check_output_path
+
+    check_output_path(out, "save")  # a folder that exists, a regular file, writable
     return out
 
 

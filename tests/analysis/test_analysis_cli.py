@@ -53,13 +53,13 @@ def test_parser_defaults_and_options():
     args = _parser().parse_args(["analyze", "--db", "results.sqlite"])
     assert db_of(args) == Path("results.sqlite")
     assert (args.out, args.n_top, args.alpha, args.reference, args.metrics) == (
-        Path("report"), 7, 0.05, None, None)
+        "report", 7, 0.05, None, None)  # a string: Path("") would be the current folder
     assert args.func is run_analyze
     args = _parser().parse_args(["analyze", "r.sqlite", "--out", "rep/", "--n-top", "5",
                                  "--alpha", "0.01", "--reference", "ref.csv",
                                  "--metrics", "PF, NCC"])
     assert (args.out, args.n_top, args.alpha, args.reference, args.metrics) == (
-        Path("rep"), 5, 0.01, Path("ref.csv"), ["PF", "NCC"])
+        "rep/", 5, 0.01, Path("ref.csv"), ["PF", "NCC"])
 
 
 def test_handler_writes_report(fake_store, tmp_path, capsys):

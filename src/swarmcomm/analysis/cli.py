@@ -55,10 +55,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "docs/model.md section 7.1), written as report.md, report.html, figures/ and "
                     "tables/*.csv and *.tex.")
     add_db(parser)
-    parser.add_argument("--out", type=Path, default=Path("report"), metavar="DIR",
+    parser.add_argument("--out", default="report", metavar="DIR",
                         help="report folder (default: report)")
     parser.add_argument("--n-top", type=int, default=7, dest="n_top", metavar="K",
-                        help="n_top of the topological model in model comparisons (default: 7)")
+                        help="n_top of the topological model in model comparisons, from 1 to "
+                             "100000 (default: 7)")
     parser.add_argument("--alpha", type=float, default=0.05,
                         help="significance level, in (0, 1) (default: 0.05)")
     parser.add_argument("--reference", type=Path, default=None, metavar="FILE.csv",
@@ -111,6 +112,6 @@ def run_analyze(args: argparse.Namespace) -> int:
                      dpi=args.dpi, self_contained=args.self_contained, posthoc=args.posthoc)
     n_fig = len(tables["figures"])
     n_rec = len(tables["recommendation"])
-    print(f"report written to {args.out / 'report.md'} (and report.html): "
+    print(f"report written to {Path(args.out) / 'report.md'} (and report.html): "
           f"{len(tables['trials'])} tasks, {n_fig} figures, {n_rec} recommendations")
     return 0

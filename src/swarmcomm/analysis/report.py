@@ -79,7 +79,7 @@ from swarmcomm.analysis.write import (
     write_report,
 )
 from swarmcomm.config import ConfigError
-from swarmcomm.files import staged_folder
+from swarmcomm.files import check_output_folder, staged_folder
 from swarmcomm.tasks.base import known_tasks, metric_catalog
 
 __all__ = ["analyze", "analyze_frame", "load_reference", "render_markdown", "render_html",
@@ -284,6 +284,7 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     path = Path(db_path)
     if not path.is_file():
         raise ConfigError(f"results database not found: {path}", "results")
+    check_output_folder(out_dir, inputs=[path])  # before reading a large database
     if reference is not None:
         load_reference(reference)  # fail before reading a large database
     from swarmcomm.campaign.store import load_results, read_campaign
