@@ -182,7 +182,7 @@ def test_invalid_arguments_exit_2(tiny, tmp_path, capsys):
     assert main(["campaign", "run", "papr", "--db", str(db)]) == 2
     assert "no campaign file or preset named 'papr'" in capsys.readouterr().err
     assert main(["campaign", "run", str(tiny), "--db", str(tmp_path / "no" / "r.sqlite")]) == 2
-    assert "directory of --db does not exist" in capsys.readouterr().err
+    assert "does not exist (create it first)" in capsys.readouterr().err
     assert not db.exists()
 
 

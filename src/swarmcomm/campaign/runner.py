@@ -67,12 +67,14 @@ class Batch:
     """
 
     def __init__(self, campaign: Campaign, cell: Cell, replicates: Sequence[int],
-                 config: str, plugins: tuple[str, ...] = ()) -> None:
+                 config: str, plugins: tuple[str, ...] = (),
+                 plugin_path: tuple[str, ...] = ()) -> None:
         self.campaign_seed = campaign.seed
         self.cell = cell
         self.replicates = tuple(replicates)
         self.config = config
         self.plugins = plugins
+        self.plugin_path = plugin_path
         self.series = campaign.series
         self.lost = 0
 
@@ -95,7 +97,8 @@ class Batch:
     def job(self) -> BatchJob:
         """What a worker receives."""
         return BatchJob(self.config, tuple(t.key for t in self.trials),
-                        tuple(t.seed for t in self.trials), self.plugins, self.series)
+                        tuple(t.seed for t in self.trials), self.plugins, self.series,
+                        self.plugin_path)
 
 
 def cell_cost(cell: Cell) -> int:
@@ -104,7 +107,8 @@ def cell_cost(cell: Cell) -> int:
 
 
 def plan_batches(campaign: Campaign, done: set[str], batch_size: int,
-                 plugins: tuple[str, ...] = ()) -> list[Batch]:
+                 plugins: tuple[str, ...] = (), plugin_path: tuple[str, ...] = ()
+                 ) -> list[Batch]:
     """The batches of every trial not in ``done``, in a shuffled but reproducible order.
 
     Parameters
@@ -117,6 +121,8 @@ def plan_batches(campaign: Campaign, done: set[str], batch_size: int,
         Most trials per batch (the replicates of a cell are split into chunks).
     plugins : tuple of str
         Plugin modules every batch's worker imports first.
+    plugin_path : tuple of str
+        The folders (``--plugin-path``) the workers import them from first.
 
     Returns
     -------
@@ -131,7 +137,8 @@ def plan_batches(campaign: Campaign, done: set[str], batch_size: int,
             continue
         text = _cell_json(cell.config)
         for lo in range(0, len(todo), batch_size):
-            batches.append(Batch(campaign, cell, todo[lo:lo + batch_size], text, plugins))
+            batches.append(Batch(campaign, cell, todo[lo:lo + batch_size], text, plugins,
+                                 plugin_path))
     order = np.random.default_rng(campaign.seed).permutation(len(batches))
     return [batches[i] for i in order]
 
@@ -273,7 +280,8 @@ def _drive(backend: Any, batches: list[Batch], store: ResultStore, report: RunRe
 
 def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None = None,
                  scheduler: str | None = None, batch_size: int | None = None,
-                 progress: bool = False, plugins: Sequence[str] = ()) -> RunReport:
+                 progress: bool = False, plugins: Sequence[str] = (),
+                 plugin_path: Sequence[str | Path] = ()) -> RunReport:
     """Run or resume a campaign into a results database.
 
     Parameters
@@ -295,6 +303,9 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
         Plugin modules (beside the campaign's own ``plugins``) that this process and every
         worker import first; the workers are checked to know every model and task before
         anything is written.
+    plugin_path : sequence of path-like
+        Folders (``--plugin-path``) to import those and the campaign's plugins from, here and
+        on the workers (the same paths must exist there); the current folder only when named.
 
     Returns
     -------
@@ -307,14 +318,20 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
         Invalid arguments, a database holding another campaign, an unreachable scheduler;
         nothing is written then.
     """
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 0):
-        raise ConfigError(f"--workers must be a non-negative integer, got {workers!r}",
-                          field="workers")
-    size = campaign.batch_size if batch_size is None else batch_size
-    if isinstance(size, bool) or not isinstance(size, int) or size < 1:
-        raise ConfigError(f"--batch-size must be a positive integer, got {size!r}",
-                          field="batch_size")
+    from swarmcomm.bounds import MAX_INT, check_count, max_workers
+
+    if workers is not None:  # a pool of more processes than that only shares the same cores
+        check_count(workers, "--workers", 0, max_workers())
+    size = check_count(campaign.batch_size if batch_size is None else batch_size,
+                       "--batch-size", 1, MAX_INT)
+    # The plugins first, then every name they provide is checked, before the cells are used
+    # or anything is written (installed packages or --plugin-path folders, never the current
+    # folder; the workers alike).
+    extra = load_plugins(plugins, plugin_path)
+    folders = tuple(str(Path(p).resolve()) for p in plugin_path)
+    modules = tuple(dict.fromkeys((*campaign.import_plugins(folders), *extra)))
+    if scheduler is None:  # a Dask cluster's memory is its workers', not this machine's
+        check_campaign_memory(campaign, size, default_workers() if workers is None else workers)
     from swarmcomm.campaign.store import check_same_campaign, check_series_folder
 
     path = Path(db_path)
@@ -322,11 +339,10 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
         raise ConfigError(f"directory of --db does not exist: {path.parent}", field="db")
     # read-only: refuse before writing anything
     check_series_folder(path, check_same_campaign(path, campaign))
-    modules = tuple(dict.fromkeys((*campaign.plugins, *load_plugins(plugins))))
     start = time.perf_counter()
     backend = make_backend(workers, scheduler)  # reach the scheduler before writing anything
     try:
-        check_workers(backend, campaign, modules)
+        check_workers(backend, campaign, modules, folders)
     except BaseException:
         backend.close(terminate=True)
         raise
@@ -337,14 +353,37 @@ def run_campaign(campaign: Campaign, db_path: PathLike, *, workers: int | None =
         with _Lock(path):
             store = ResultStore(path, campaign)
             try:
-                _run(campaign, store, backend, report, size, progress, modules)
+                _run(campaign, store, backend, report, size, progress, modules, folders)
             finally:
-                store.close()
+                # Finished or interrupted, every result goes into the database file itself:
+                # another name of the file (a hard link) or a copy of it alone is then whole.
+                try:
+                    store.checkpoint()
+                finally:
+                    store.close()
         stopped = report.interrupted
     finally:
         backend.close(terminate=stopped)
         report.elapsed = time.perf_counter() - start
     return report
+
+
+def check_campaign_memory(campaign: Campaign, batch_size: int, workers: int) -> None:
+    """:class:`ConfigError` before anything is written when the campaign's most demanding
+    batch, run by every local worker at once (one batch per process; 0 workers: this
+    process), would not fit this machine's memory
+    (:func:`swarmcomm.stepper.check_batch_memory`)."""
+    from swarmcomm.stepper import check_batch_memory, memory_estimate
+
+    cells = campaign.cells
+    if not cells:
+        return
+    batch = max(1, min(batch_size, campaign.trials))
+    worst = max(cells, key=lambda c: memory_estimate(c.config, batch)[0])
+    try:
+        check_batch_memory(worst.config, batch, copies=max(1, workers))
+    except ConfigError as err:
+        raise ConfigError(f"cell {worst.key}: {err}", field=err.field) from None
 
 
 def _other_code(result: BatchResult) -> str:
@@ -353,14 +392,15 @@ def _other_code(result: BatchResult) -> str:
             "swarmcomm, numba and numpy everywhere")
 
 
-def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...]) -> None:
+def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...],
+                  plugin_path: tuple[str, ...] = ()) -> None:
     """Refuse, before anything is written, a campaign whose workers lack one of its models,
     tasks or metric plugins (one defined in a notebook or a script's ``__main__`` exists only
     there: its column would be missing from the workers' results)."""
     models = sorted({m.model for m in campaign.models})
     tasks = sorted({d.task for d in campaign.tasks})
     metrics = sorted({m.name for t in tasks for m in metric_plugins(t)})
-    for where, got in backend.probe(plugins, models, tasks, metrics).items():
+    for where, got in backend.probe(plugins, models, tasks, metrics, plugin_path).items():
         if got.get("fingerprint") != code_fingerprint():
             raise ConfigError(f"{where} runs other code than this driver (code fingerprint "
                               f"{got.get('fingerprint')}, the driver's {code_fingerprint()}): "
@@ -377,8 +417,9 @@ def check_workers(backend: Any, campaign: Campaign, plugins: tuple[str, ...]) ->
 
 
 def _run(campaign: Campaign, store: ResultStore, backend: Any, report: RunReport, size: int,
-         progress: bool, plugins: tuple[str, ...]) -> None:
-    batches = plan_batches(campaign, store.finished_keys(), size, plugins)
+         progress: bool, plugins: tuple[str, ...], plugin_path: tuple[str, ...] = ()
+         ) -> None:
+    batches = plan_batches(campaign, store.finished_keys(), size, plugins, plugin_path)
     report.skipped = report.planned - sum(len(b) for b in batches)
     run_id = store.start_run(backend.name, backend.workers, code_fingerprint())
     try:

@@ -1,8 +1,8 @@
 """The results database of a campaign: one SQLite file, written only by the driver.
 
-One concern in about 700 lines: the schema, and writing and reading it (trials, runs, the
-series through their Parquet side table in :mod:`swarmcomm.campaign.series`, the integrity and
-read-only checks), which a split would leave sharing every helper.
+One concern in about 1100 lines: the schema, and writing and reading it (trials, runs, the
+series through their Parquet side table in :mod:`swarmcomm.campaign.series`, the integrity,
+validation and read-only checks), which a split would leave sharing every helper.
 
 Tables
 ------
@@ -24,6 +24,15 @@ The database is in WAL mode and every write is one transaction (the campaign's c
 batch of results), so a process killed at any moment leaves a consistent file: a batch is in
 it entirely or not at all, and a resume runs what is missing. Readers (``campaign status``,
 :func:`load_results`) may open it while a campaign runs.
+
+Every open checks the whole file: its structure (``PRAGMA quick_check``), then every value a
+command reads against the schema (:func:`validate`: storage classes, JSON, known columns, each
+trial's cell), so that a damaged value is refused as ``the results database is damaged:
+<table>.<column> of <row> holds <value> (expected <what>)`` instead of being misread. A reader
+leaves no ``-wal`` or ``-shm`` file behind (:func:`_connect_readonly`); a run folds its log into
+the file when it ends or is interrupted (:meth:`ResultStore.checkpoint`), and no command uses
+a file through a second name (a hard link) while the first name's log holds results
+(:func:`check_links`).
 """
 
 from __future__ import annotations
@@ -42,7 +51,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from swarmcomm.campaign.series import parts, read_parts, side_folder, write_part
+from swarmcomm.campaign.series import (
+    parts,
+    prune_parts,
+    read_parts,
+    side_folder,
+    write_part,
+)
 from swarmcomm.config import ConfigError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -151,11 +166,18 @@ def load_series(db_path: PathLike) -> pd.DataFrame:
 
     results = load_results(db_path)
     done = set(results.loc[results["status"] == "done", "key"])
-    with contextlib.closing(_open_readonly(db_path)) as conn:
+    with _reading(db_path) as (conn, stored):
         has = conn.execute("SELECT 1 FROM sqlite_master WHERE name = 'series'").fetchone()
         rows = conn.execute("SELECT key, name, data FROM series ORDER BY key, name").fetchall() \
             if has else []
-    pairs = [(key, name, decode_series(data)) for key, name, data in rows if key in done]
+    pairs = []
+    for key, name, data in rows:
+        if key in done:
+            try:
+                pairs.append((key, name, decode_series(data)))
+            except (zlib.error, ValueError):
+                raise _damaged(db_path, f"series.data of series '{key} {name}' is not a "
+                               "compressed series (expected zlib-compressed float32)") from None
     side = read_parts(side_folder(db_path), done)
     pairs += [(k, n, np.asarray(v, np.float64)) for k, n, v in
               zip(side["key"], side["series"], side["values"], strict=True)]
@@ -175,7 +197,7 @@ def load_series(db_path: PathLike) -> pd.DataFrame:
     meta = results.drop(columns=[c for c in results.columns if c in ("seed", "status",
                                                                      "wall_time", "error")])
     keep = [c for c in meta.columns if c in ("key", "task", "model", "n_top", "replicate")
-            or c in read_campaign(db_path).factor_columns]
+            or c in stored.factor_columns]
     return long.merge(meta[keep], on="key", how="left")[
         [*keep, "series", "i", "value"]]
 
@@ -195,12 +217,57 @@ def _metric_names() -> list[str]:
 
 
 # ----------------------------------------------------------------------------- reading
+def _header(p: Path) -> bytes:
+    """The first 100 bytes of a file (SQLite's database header); empty when unreadable."""
+    try:
+        with open(p, "rb") as fh:
+            return fh.read(100)
+    except OSError:
+        return b""
+
+
+def _in_wal_mode(p: Path) -> bool:
+    """Whether the header says WAL mode (read and write format versions 2)."""
+    head = _header(p)
+    return head[:16] == b"SQLite format 3\x00" and head[18:20] == b"\x02\x02"
+
+
+def _companion(p: Path, suffix: str) -> Path:
+    return p.with_name(p.name + suffix)
+
+
 def _connect_readonly(p: Path) -> sqlite3.Connection:
-    """A read-only connection, by a URI quoted by ``Path.as_uri`` (``#``, ``?`` and ``%`` in
-    a path are then file-name characters). On a read-only filesystem or directory, where
-    SQLite cannot create the write-ahead log's shared-memory file, it falls back to
-    ``immutable=1`` (nothing writes the file there)."""
-    uri = p.resolve().as_uri()
+    """A connection that only reads, by a URI quoted by ``Path.as_uri`` (``#``, ``?`` and
+    ``%`` in a path are then file-name characters).
+
+    A read-only connection to a WAL database makes SQLite create its ``-wal`` and ``-shm``
+    files, which it then cannot remove. So when the database has no write-ahead log with
+    content beside it (no run is writing it, none was killed mid-run) and this process may
+    write the file and its folder, the connection is opened read-write with ``query_only``:
+    SQL cannot write through it, and as the last connection to close SQLite removes the
+    (empty) log files itself, with its own locking, so a writer that started meanwhile keeps
+    its own. Otherwise (a run writing, a log left by a killed run) it is opened ``mode=ro``
+    and the files it finds stay as they were. On a read-only filesystem or folder, where
+    SQLite cannot create the shared-memory file, it falls back to ``immutable=1`` (nothing
+    writes the file there).
+    """
+    real = p.resolve()
+    uri = real.as_uri()
+    wal = _companion(real, "-wal")
+    writable = os.access(real.parent, os.W_OK) and os.access(real, os.W_OK)
+    if writable and _in_wal_mode(real) and (not wal.exists() or wal.stat().st_size == 0):
+        conn = sqlite3.connect(f"{uri}?mode=rw", uri=True, timeout=30)
+        conn.text_factory = _text
+        try:
+            conn.execute("PRAGMA query_only = ON")
+            conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+            return conn
+        except UnicodeDecodeError:
+            conn.close()
+            raise sqlite3.DatabaseError("malformed database schema (not UTF-8 text)") from None
+        except BaseException:
+            conn.close()
+            raise
     conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=30)
     conn.text_factory = _text
     try:
@@ -208,7 +275,7 @@ def _connect_readonly(p: Path) -> sqlite3.Connection:
         return conn
     except sqlite3.OperationalError:
         conn.close()
-        if os.access(p.parent, os.W_OK) and os.access(p, os.W_OK):
+        if writable:
             raise
         conn = sqlite3.connect(f"{uri}?immutable=1", uri=True, timeout=30)
         conn.text_factory = _text
@@ -223,8 +290,8 @@ def _text(raw: bytes) -> str:
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise ConfigError("the results database is damaged (a text value is not UTF-8): "
-                          "restore it from a copy, or start a new --db", field="db") from None
+        raise ConfigError(f"{DAMAGED}a text value is not UTF-8: restore it from a copy, or "
+                          "start a new --db", field="db") from None
 
 
 def check_integrity(conn: sqlite3.Connection, p: Path) -> None:
@@ -235,15 +302,96 @@ def check_integrity(conn: sqlite3.Connection, p: Path) -> None:
         verdict = str(err)
     if verdict != "ok":
         verdict = " ".join(verdict.replace("*** in database main ***", "").split())
-        raise ConfigError(f"{p} is damaged ({verdict}): restore it from a copy, or start a "
-                          "new --db", field="db")
+        raise _damaged(p, f"its structure fails SQLite's check ({verdict})")
 
 
-def _open_readonly(path: PathLike) -> sqlite3.Connection:
-    """Open an existing campaign database read-only; :class:`ConfigError` otherwise."""
+def other_names(path: PathLike) -> tuple[list[Path], bool]:
+    """The other names (hard links) of a database file that its folder holds, and whether
+    they are all of its names.
+
+    SQLite names its write-ahead log after the name a database was opened by, so the results
+    of a run killed while writing through one name sit in that name's ``-wal``, invisible
+    through any other name.
+    """
+    real = Path(path).resolve()
+    try:
+        st = real.stat()
+    except OSError:
+        return [], True
+    if st.st_nlink <= 1:
+        return [], True
+    found = []
+    with contextlib.suppress(OSError), os.scandir(real.parent) as entries:
+        for entry in entries:
+            if entry.name == real.name:
+                continue
+            with contextlib.suppress(OSError):
+                other = entry.stat(follow_symlinks=False)
+                if (other.st_ino, other.st_dev) == (st.st_ino, st.st_dev):
+                    found.append(Path(entry.path))
+    return sorted(found), len(found) + 1 >= st.st_nlink
+
+
+def check_links(path: PathLike, writing: bool = False) -> None:
+    """Refuse a database file that is also another name whose write-ahead log holds results
+    not yet in the file (read through this name, it would look older, or empty).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The database as given.
+    writing : bool
+        For a campaign run: also refuse a file with names outside its folder, whose logs
+        cannot be checked (writing through this name while another name's log holds results
+        would leave the database inconsistent).
+
+    Raises
+    ------
+    ConfigError
+        With the other name, or the count of names.
+    """
+    p = Path(path)
+    names, complete = other_names(p)
+    for other in names:
+        wal = _companion(other, "-wal")
+        with contextlib.suppress(OSError):
+            if wal.stat().st_size > 0:
+                raise ConfigError(
+                    f"{p} is another name (a hard link) of {other}, whose write-ahead log "
+                    f"{wal.name} holds results not yet in the file: use the database by the "
+                    f"name {other} (a `campaign run --db {other}` resumes it and folds the log "
+                    "into the file)", field="db")
+    if writing and not complete:
+        links = Path(p).resolve().stat().st_nlink
+        raise ConfigError(
+            f"{p} has {links} names (hard links), some outside its folder: a run through one "
+            "name cannot see the write-ahead log of another (where a killed run leaves its "
+            "last results); run the campaign on a copy with one name (cp), or through the "
+            "name it was created with", field="db")
+
+
+@contextlib.contextmanager
+def _reading(path: PathLike) -> Iterator[tuple[sqlite3.Connection, StoredCampaign]]:
+    """A connection that only reads an existing campaign database, and its campaign row;
+    closed at the end of the block (:func:`_open`)."""
+    conn, stored = _open(path)
+    try:
+        yield conn, stored
+    finally:
+        conn.close()
+
+
+def _open(path: PathLike) -> tuple[sqlite3.Connection, StoredCampaign]:
+    """Open an existing campaign database to read it; :class:`ConfigError` otherwise.
+
+    The database is checked whole on every open: its other names (:func:`check_links`), its
+    structure (:func:`check_integrity`), then every stored value against the schema
+    (:func:`validate`).
+    """
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"results database not found: {p}", field="db")
+    check_links(p)
     try:
         conn = _connect_readonly(p)
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
@@ -254,24 +402,311 @@ def _open_readonly(path: PathLike) -> sqlite3.Connection:
         raise ConfigError(f"{p} is not a swarmcomm campaign database (no campaign table)",
                           field="db")
     try:
-        check_integrity(conn, p)
+        try:
+            check_integrity(conn, p)
+        except ConfigError as err:
+            if "constraint" in str(err) or "NULL value" in str(err):
+                validate(conn, p)  # a value, not the structure: name the row that holds it
+            raise
+        stored = validate(conn, p)
     except ConfigError:
         conn.close()
         raise
-    return conn
+    except sqlite3.DatabaseError as err:  # SQLite itself fails while reading a value
+        conn.close()
+        raise _damaged(p, f"SQLite cannot read it ({err})") from None
+    return conn, stored
 
 
-def _stored(conn: sqlite3.Connection, path: PathLike) -> StoredCampaign:
-    row = conn.execute("SELECT name, seed, trials, fingerprint, definition, factor_columns, "
-                       "version, started, schema_version FROM campaign WHERE id = 1").fetchone()
-    if row is None:
-        raise ConfigError(f"{path} is not a swarmcomm campaign database (empty campaign table)",
+# ----------------------------------------------------------------------------- validation
+#: Every message about a damaged database starts so.
+DAMAGED = "the results database is damaged: "
+
+#: What a stored value may be: a SQL condition on the column ``{c}`` true when a value is not
+#: of the kind (the cheapest SQLite evaluates: ``{c} >= ''`` holds for text and blobs alone,
+#: which sort after every number), and how a message says the kind.
+_KINDS: dict[str, tuple[str, str]] = {
+    "integer": ("typeof({c}) != 'integer'", "an integer"),
+    "integer?": ("typeof({c}) IN ('real', 'text', 'blob')", "an integer or NULL"),
+    "number?": ("{c} >= ''", "a number or NULL"),
+    "text": ("typeof({c}) != 'text'", "text"),
+    "text?": ("typeof({c}) IN ('integer', 'real', 'blob')", "text or NULL"),
+    "level": ("typeof({c}) = 'blob'", "a number, text or NULL"),
+    "blob": ("typeof({c}) != 'blob'", "a blob"),
+}
+#: Kinds whose text must be UTF-8.
+_TEXTS = {"text", "text?", "level"}
+
+#: The kind of every column a command reads, by table (``trials``: besides its factors, which
+#: are levels, and its metrics, which are numbers or NULL; ``runs.code``: since 0.2).
+_COLUMNS: dict[str, dict[str, str]] = {
+    "campaign": {"id": "integer", "schema_version": "integer", "name": "text",
+                 "seed": "integer", "trials": "integer", "fingerprint": "text",
+                 "definition": "text", "factor_columns": "text", "version": "text",
+                 "started": "text"},
+    "cells": {"cell": "text", "idx": "integer", "task": "text", "model": "text",
+              "config": "text"},
+    "trials": {"key": "text", "cell": "text", "task": "text", "model": "text",
+               "n_top": "integer?", "replicate": "integer", "seed": "integer",
+               "status": "text", "wall_time": "number?", "error": "text?"},
+    "runs": {"id": "integer", "started": "text", "finished": "text?", "version": "text",
+             "backend": "text", "workers": "integer?", "done": "integer", "failed": "integer",
+             "interrupted": "integer?", "code": "text?"},
+    "series": {"key": "text", "name": "text", "data": "blob"},
+}
+_OPTIONAL = {("runs", "code")}
+
+#: How a message names a row: a SQL expression of the row (``t``), and its noun.
+_LABELS = {"cells": ("t.cell", "cell"), "trials": ("t.key", "trial"), "runs": ("t.id", "run"),
+           "series": ("t.key || ' ' || t.name", "series")}
+
+
+def _damaged(p: PathLike, what: str) -> ConfigError:
+    return ConfigError(f"{DAMAGED}{what}: restore {p} from a copy, or start a new --db",
+                       field="db")
+
+
+def _where(conn: sqlite3.Connection, table: str, column: str, rowid: int) -> tuple[str, str]:
+    """``table.column of <row>`` and the value it holds, for a message."""
+    kind, literal = conn.execute(
+        f"SELECT typeof(t.{_quote(column)}), CAST(quote(t.{_quote(column)}) AS BLOB) "
+        f"FROM {table} t WHERE t.rowid = ?", (rowid,)).fetchone()
+    literal = (literal or b"NULL").decode("utf-8", "replace")
+    literal = literal if len(literal) <= 60 else literal[:57] + "..."
+    held = "NULL" if kind == "null" else \
+        f"the {'number' if kind == 'real' else kind} {literal}"
+    where = f"{table}.{column}"
+    if table in _LABELS:
+        expr, noun = _LABELS[table]
+        label = conn.execute(f"SELECT CAST({expr} AS BLOB) FROM {table} t WHERE t.rowid = ?",
+                             (rowid,)).fetchone()[0]
+        label = label.decode("utf-8", "replace") if isinstance(label, bytes) else None
+        quote = "" if table == "runs" else "'"
+        where += f" of {noun} {quote}{label}{quote}" if label else \
+            f" of the {noun} in row {rowid}"
+    return where, held
+
+
+def _first_bad(conn: sqlite3.Connection, p: PathLike, table: str, kinds: dict[str, str],
+               checks: Sequence[tuple[str, str, str]] = (), join: str = "",
+               texts: Sequence[str] | None = None) -> None:
+    """Refuse the first row of ``table`` whose value of a column is not of its kind, or that
+    fails one of ``checks`` (SQL condition on the row ``t``, column, what was expected), or
+    holds text that is not UTF-8 in one of ``texts`` (default: every text column): one scan,
+    stopped at the first such row.
+
+    UTF-8 is checked in Python, on the rows SQL finds with a byte above 127 (SQLite's
+    ``length`` counts characters, not the continuation bytes of one): only rows with
+    non-ASCII text are read.
+    """
+    whens, reasons = [], []
+    for column, kind in kinds.items():
+        condition, expected = _KINDS[kind]
+        whens.append(f"WHEN {condition.format(c=f't.{_quote(column)}')} THEN {len(reasons)}")
+        reasons.append((column, expected))
+    for condition, column, expected in checks:
+        whens.append(f"WHEN {condition} THEN {len(reasons)}")
+        reasons.append((column, expected))
+    texts = [c for c, kind in kinds.items() if kind in _TEXTS] if texts is None else texts
+    if texts:
+        wide = " OR ".join(f"length(CAST(t.{_quote(c)} AS BLOB)) != length(t.{_quote(c)})"
+                           for c in texts)
+        whens.append(f"WHEN {wide} THEN -1")
+    rows = conn.execute(f"SELECT r, why FROM (SELECT t.rowid AS r, CASE {' '.join(whens)} END "
+                        f"AS why FROM {table} t {join}) WHERE why IS NOT NULL")
+    for rowid, why in rows:  # the first damaged row ends the scan
+        if why >= 0:
+            column, expected = reasons[why]
+            where, held = _where(conn, table, column, rowid)
+            raise _damaged(p, f"{where} holds {held} (expected {expected})")
+        values = conn.execute(f"SELECT {', '.join(f'CAST({_quote(c)} AS BLOB)' for c in texts)} "
+                              f"FROM {table} WHERE rowid = ?", (rowid,)).fetchone()
+        for column, raw in zip(texts, values, strict=True):
+            try:
+                if raw is not None:
+                    raw.decode("utf-8")
+            except UnicodeDecodeError:
+                where, held = _where(conn, table, column, rowid)
+                raise _damaged(p, f"{where} holds {held}, which is not UTF-8 text (expected "
+                               f"{_KINDS[kinds[column]][1]})") from None
+
+
+def _columns(conn: sqlite3.Connection, table: str) -> list[str]:
+    return [r[1] for r in conn.execute(f"PRAGMA table_info({table})")]
+
+
+def _json(p: PathLike, where: str, text: str, expected: str) -> Any:
+    try:
+        return json.loads(text)
+    except ValueError:
+        shown = text if len(text) <= 60 else text[:57] + "..."
+        raise _damaged(p, f"{where} holds the text {shown!r}, which is not JSON (expected "
+                       f"{expected})") from None
+
+
+def _check_definition(p: PathLike, definition: Any) -> None:
+    """The parts of a stored definition that commands read: an object, its ``tasks`` an
+    object of task entries (objects or null) whose ``primary`` is a metric name."""
+    where = "campaign.definition"
+    if not isinstance(definition, dict):
+        raise _damaged(p, f"{where} holds {_type_name(definition)} (expected a JSON object)")
+    tasks = definition.get("tasks", {})
+    if not isinstance(tasks, dict):
+        raise _damaged(p, f"{where} has tasks as {_type_name(tasks)} (expected an object)")
+    for task, entry in tasks.items():
+        if entry is not None and not isinstance(entry, dict):
+            raise _damaged(p, f"{where} has tasks.{task} as {_type_name(entry)} (expected an "
+                           "object)")
+        primary = (entry or {}).get("primary")
+        if primary is not None and not isinstance(primary, str):
+            raise _damaged(p, f"{where} has tasks.{task}.primary as {_type_name(primary)} "
+                           "(expected a metric name)")
+
+
+def _type_name(value: Any) -> str:
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+            int: "a number", float: "a number", type(None): "null"}.get(type(value), "a value")
+
+
+def _check_factor_columns(p: PathLike, factors: Any, trial_columns: list[str]) -> list[str]:
+    where = "campaign.factor_columns"
+    if not isinstance(factors, list) or not all(isinstance(f, str) for f in factors):
+        raise _damaged(p, f"{where} holds {_type_name(factors)} (expected a list of the trials "
+                       "table's factor columns)")
+    reserved = {*HEAD_COLUMNS, *TRIAL_COLUMNS, "cell"}
+    seen: set[str] = set()
+    for name in factors:
+        if name in reserved or name in seen:
+            raise _damaged(p, f"{where} names the column '{name}' "
+                           f"{'twice' if name in seen else 'that is not a factor'} (expected "
+                           "each factor column once)")
+        if name not in trial_columns:
+            raise _damaged(p, f"{where} names the column '{name}', which the trials table "
+                           "lacks (expected its factor columns)")
+        seen.add(name)
+    return factors
+
+
+def _check_levels(conn: sqlite3.Connection, p: PathLike, factors: list[str]) -> None:
+    """A factor column holds numbers or text, not both: a level stored in the other class
+    (``'25'`` among integers) is damage. One scan for every factor."""
+    if not factors:
+        return
+    sums = ", ".join(f"total(t.{_quote(f)} >= ''), total(t.{_quote(f)} < '')" for f in factors)
+    counts = conn.execute(f"SELECT {sums} FROM trials t").fetchone()
+    for i, name in enumerate(factors):
+        texts, numbers = int(counts[2 * i]), int(counts[2 * i + 1])
+        if texts and numbers:
+            odd = "= 'text'" if texts <= numbers else "IN ('integer', 'real')"
+            expected = f"a number, as {numbers} other rows hold" if texts <= numbers else \
+                f"text, as {texts} other rows hold"
+            rowid = conn.execute(f"SELECT t.rowid FROM trials t WHERE typeof(t.{_quote(name)}) "
+                                 f"{odd} LIMIT 1").fetchone()[0]
+            where, held = _where(conn, "trials", name, rowid)
+            raise _damaged(p, f"{where} holds {held} (expected {expected})")
+
+
+def _check_configs(conn: sqlite3.Connection, p: PathLike) -> None:
+    """Every cell's configuration is a JSON object naming its task (SQLite's JSON functions;
+    Python's reader where SQLite lacks them)."""
+    try:
+        _first_bad(conn, p, "cells", {}, [(
+            "NOT json_valid(t.config) OR json_type(t.config) != 'object' "
+            "OR json_type(t.config, '$.task') IS NOT 'text'", "config",
+            "the cell's configuration as a JSON object")])
+        return
+    except sqlite3.OperationalError as err:
+        if "no such function" not in str(err):
+            raise
+    for rowid, config in conn.execute("SELECT rowid, config FROM cells"):
+        try:
+            ok = isinstance(json.loads(config).get("task"), str)
+        except (ValueError, AttributeError):
+            ok = False
+        if not ok:
+            where, held = _where(conn, "cells", "config", rowid)
+            raise _damaged(p, f"{where} holds {held} (expected the cell's configuration as a "
+                           "JSON object)")
+
+
+def validate(conn: sqlite3.Connection, p: PathLike) -> StoredCampaign:
+    """Check every value that a command reads against the schema: its storage class, the
+    JSON of the campaign definition, of its factor columns and of every cell's configuration,
+    the statuses, and that every trial belongs to a stored cell.
+
+    A few scans of each table, stopped at the first damaged value (SQL ``typeof``, no value
+    read into Python but the campaign row's), so that a command never computes from a value
+    it would misread (a metric stored as text read as NaN, a seed as text).
+
+    Returns
+    -------
+    StoredCampaign
+        The campaign row.
+
+    Raises
+    ------
+    ConfigError
+        ``the results database is damaged: <table>.<column> of <row> holds <value>
+        (expected <what>)``; or a newer schema.
+    """
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    if "runs" not in tables:
+        raise _damaged(p, "its runs table is missing")
+    columns = {t: _columns(conn, t) for t in _COLUMNS if t in tables}
+    if not conn.execute("SELECT COUNT(*) FROM campaign").fetchone()[0]:
+        raise ConfigError(f"{p} is not a swarmcomm campaign database (empty campaign table)",
                           field="db")
-    if row[8] != SCHEMA_VERSION:
-        raise ConfigError(f"{path} has database schema {row[8]}; this swarmcomm reads "
-                          f"schema {SCHEMA_VERSION}", field="db")
-    return StoredCampaign(row[0], int(row[1]), int(row[2]), row[3], json.loads(row[4]),
-                          json.loads(row[5]), row[6], row[7], int(row[8]))
+    if "schema_version" in columns["campaign"]:  # a newer schema may change the rest
+        version = conn.execute("SELECT schema_version FROM campaign").fetchone()[0]
+        if isinstance(version, int) and version > SCHEMA_VERSION:
+            raise ConfigError(f"{p} has database schema {version}; this swarmcomm reads "
+                              f"schema {SCHEMA_VERSION}", field="db")
+    kinds: dict[str, dict[str, str]] = {}
+    for table, have in columns.items():
+        kinds[table] = {}
+        for column, kind in _COLUMNS[table].items():
+            if column in have:
+                kinds[table][column] = kind
+            elif (table, column) not in _OPTIONAL:
+                raise _damaged(p, f"the {table} table has no column {column}")
+    _first_bad(conn, p, "campaign", kinds["campaign"], [
+        ("t.id != 1", "id", "1"), ("t.schema_version != 1", "schema_version", str(SCHEMA_VERSION)),
+        ("t.seed < 0", "seed", "a seed >= 0"), ("t.trials < 1", "trials", "at least 1")])
+    row = conn.execute("SELECT name, seed, trials, fingerprint, definition, factor_columns, "
+                       "version, started, schema_version FROM campaign").fetchone()
+    definition = _json(p, "campaign.definition", row[4], "the campaign as a JSON object")
+    _check_definition(p, definition)
+    factors = _check_factor_columns(
+        p, _json(p, "campaign.factor_columns", row[5], "a JSON list of column names"),
+        columns["trials"])
+    _first_bad(conn, p, "cells", kinds["cells"])
+    _check_configs(conn, p)
+    known = {*kinds["trials"], *factors, "cell"}
+    # key, cell, task, model and status are compared with their cell's (checked) text and the
+    # two statuses instead, which also refuses another storage class: one test, not two.
+    compared = ("key", "cell", "task", "model", "status")
+    trial_kinds = {c: k for c, k in kinds["trials"].items() if c not in compared}
+    trial_kinds.update(dict.fromkeys(factors, "level"))
+    trial_kinds.update((c, "number?") for c in columns["trials"] if c not in known)
+    _first_bad(conn, p, "trials", trial_kinds, [
+        ("c.cell IS NULL", "cell", "the key of a cell in the cells table"),
+        ("t.key IS NOT t.cell || '/' || t.replicate", "key", "its cell's key, /, its replicate"),
+        ("t.task IS NOT c.task", "task", "its cell's task"),
+        ("t.model IS NOT c.model", "model", "its cell's model"),
+        ("t.replicate < 0", "replicate", "a replicate >= 0"),
+        (f"t.replicate >= {int(row[2])}", "replicate",
+         f"a replicate below the campaign's {int(row[2])} trials per cell"),
+        ("t.seed < 0", "seed", "a seed >= 0"),
+        ("t.status IS NOT 'done' AND t.status IS NOT 'failed'", "status",
+         "'done' or 'failed'")],
+        join="LEFT JOIN cells c ON c.cell = t.cell",
+        texts=["error", *factors])  # the others equal the checked text of their cell
+    _check_levels(conn, p, factors)
+    _first_bad(conn, p, "runs", kinds["runs"])
+    if "series" in kinds:
+        _first_bad(conn, p, "series", kinds["series"])
+    return StoredCampaign(row[0], row[1], row[2], row[3], definition, factors, row[6], row[7],
+                          row[8])
 
 
 def read_campaign(db_path: PathLike) -> StoredCampaign:
@@ -282,8 +717,8 @@ def read_campaign(db_path: PathLike) -> StoredCampaign:
     ConfigError
         A missing file or a database that is not a campaign's.
     """
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        return _stored(conn, db_path)
+    with _reading(db_path) as (_, stored):
+        return stored
 
 
 def _as_numeric(series: pd.Series) -> pd.Series:
@@ -323,8 +758,7 @@ def load_results(db_path: PathLike) -> pd.DataFrame:
     """
     import pandas as pd
 
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        stored = _stored(conn, db_path)
+    with _reading(db_path) as (conn, stored):
         frame = pd.read_sql_query(
             "SELECT t.* FROM trials t JOIN cells c ON t.cell = c.cell "
             "ORDER BY c.idx, t.replicate", conn)
@@ -354,8 +788,7 @@ def campaign_status(db_path: PathLike) -> pd.DataFrame:
     """
     import pandas as pd
 
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        stored = _stored(conn, db_path)
+    with _reading(db_path) as (conn, stored):
         cells = conn.execute("SELECT task, COUNT(*), MIN(idx) FROM cells GROUP BY task "
                              "ORDER BY MIN(idx)").fetchall()
         counts = conn.execute("SELECT task, status, COUNT(*) FROM trials WHERE replicate < ? "
@@ -374,8 +807,7 @@ def campaign_status(db_path: PathLike) -> pd.DataFrame:
 def cell_configs(db_path: PathLike) -> dict[str, str]:
     """Each cell's full configuration as stored (JSON of every parameter by its flat name),
     by cell key (a trial key less its ``/replicate``)."""
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        _stored(conn, db_path)
+    with _reading(db_path) as (conn, _):
         return dict(conn.execute("SELECT cell, config FROM cells"))
 
 
@@ -385,8 +817,7 @@ def run_history(db_path: PathLike) -> pd.DataFrame:
     empty for runs recorded before it was)."""
     import pandas as pd
 
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        _stored(conn, db_path)
+    with _reading(db_path) as (conn, _):
         columns = {r[1] for r in conn.execute("PRAGMA table_info(runs)")}
         code = "code" if "code" in columns else "'' AS code"
         return pd.read_sql_query(f"SELECT id, started, finished, version, {code}, backend, "
@@ -395,8 +826,7 @@ def run_history(db_path: PathLike) -> pd.DataFrame:
 
 def failed_trials(db_path: PathLike) -> list[tuple[str, str]]:
     """``(key, error)`` of every failed trial, in plan order."""
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        _stored(conn, db_path)
+    with _reading(db_path) as (conn, _):
         return conn.execute("SELECT t.key, t.error FROM trials t JOIN cells c ON t.cell = c.cell"
                             " WHERE t.status = 'failed' ORDER BY c.idx, t.replicate").fetchall()
 
@@ -426,8 +856,7 @@ def rerun(db_path: PathLike, key: str) -> TrialResult:
     from swarmcomm.simulate import simulate_batch
 
     cell, _, rep = key.rpartition("/")
-    with contextlib.closing(_open_readonly(db_path)) as conn:
-        stored = _stored(conn, db_path)
+    with _reading(db_path) as (conn, stored):
         row = conn.execute("SELECT config FROM cells WHERE cell = ?", (cell,)).fetchone()
         if row is None or not rep.isdigit() or int(rep) >= stored.trials:
             raise ConfigError(_unknown_key(conn, key, db_path), field="key")
@@ -508,13 +937,15 @@ def check_same_campaign(db_path: PathLike, campaign: Campaign) -> StoredCampaign
     Raises
     ------
     ConfigError
-        The file is not a campaign database, or holds a different campaign.
+        The file is not a campaign database, is damaged, holds a different campaign, or has
+        another name whose write-ahead log may hold results (:func:`check_links`).
     """
     p = Path(db_path)
     if not p.exists():
         return None
     if not p.is_file():
         raise ConfigError(f"{p} is not a file", field="db")
+    check_links(p, writing=True)
     try:
         with contextlib.closing(_connect_readonly(p)) as c:
             empty = c.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()[0] == 0
@@ -522,8 +953,7 @@ def check_same_campaign(db_path: PathLike, campaign: Campaign) -> StoredCampaign
         raise ConfigError(f"{p} is not a swarmcomm campaign database ({err})", field="db") from None
     if empty:
         return None
-    with contextlib.closing(_open_readonly(p)) as conn:
-        stored = _stored(conn, p)
+    with _reading(p) as (conn, stored):
         if stored.fingerprint != campaign.fingerprint or stored.seed != campaign.seed:
             if stored.seed == campaign.seed and _same_cells(conn, campaign):
                 return stored  # stored by an earlier version: fields added since at defaults
@@ -571,6 +1001,12 @@ class ResultStore:
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
         self.version = __version__
+        if stored is not None:  # what a killed run left in the series folder, before writing
+            try:
+                prune_parts(side_folder(self.path), self.finished_keys())
+            except BaseException:
+                self.conn.close()
+                raise
         if stored is None:
             self._create()
         elif campaign.trials > stored.trials:  # more replicates: the campaign is extended
@@ -679,8 +1115,17 @@ class ResultStore:
             row[name] = None if math.isnan(value) else float(value)
         return row
 
+    def checkpoint(self) -> None:
+        """Copy every committed transaction from the write-ahead log into the database file
+        and empty the log (``wal_checkpoint(TRUNCATE)``), waiting for readers of older
+        snapshots up to the busy timeout: the file alone then holds every result, even while
+        a reader keeps the log open, so a copy or another name of the file is whole."""
+        with contextlib.suppress(sqlite3.OperationalError):  # busy: close() tries again
+            self.conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+
     def close(self) -> None:
-        """Close the connection (checkpointing the WAL into the database file)."""
+        """Close the connection (SQLite checkpoints the log and removes it when this is the
+        last connection; :meth:`checkpoint` first, where readers may still hold it)."""
         self.conn.close()
 
 
