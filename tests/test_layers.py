@@ -11,7 +11,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "swarmcomm"
 
 #: Module (dotted, below swarmcomm) or package prefix -> layer; the longest prefix wins.
 LAYERS = {
-    "errors": 0, "kernels": 0, "files": 0, "provenance": 0,
+    "errors": 0, "kernels": 0, "files": 0, "provenance": 0, "bounds": 0, "kernel_cache": 0,
     "registry": 1, "config": 1, "world": 1, "glyphs": 1,
     "comm": 2, "metrics": 2,
     "tasks": 3, "configure": 3,

@@ -40,10 +40,18 @@ PLUGIN = textwrap.dedent('''
 ''')
 
 
-def run_python(code: str, path: Path) -> subprocess.CompletedProcess:
+def run_python(code: str, path: Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
     env = {"PYTHONPATH": str(path), "PATH": "/usr/bin:/bin"}
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=path, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=cwd or path,
+                          env=env, capture_output=True, text=True, timeout=300)
+
+
+def installed(tmp_path: Path) -> tuple[Path, Path]:
+    """(a site folder on PYTHONPATH, a separate working folder): entry points are read from
+    installed distributions only, never from the current folder."""
+    (tmp_path / "site").mkdir()
+    (tmp_path / "work").mkdir()
+    return tmp_path / "site", tmp_path / "work"
 
 
 def test_registering_first_keeps_every_builtin(tmp_path):
@@ -64,8 +72,9 @@ def test_registering_first_keeps_every_builtin(tmp_path):
 
 
 def test_entry_points_load_installed_plugins(tmp_path):
-    (tmp_path / "myplugin.py").write_text(PLUGIN)
-    dist = tmp_path / "myplugin-0.1.dist-info"
+    site, work = installed(tmp_path)
+    (site / "myplugin.py").write_text(PLUGIN)
+    dist = site / "myplugin-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: myplugin\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text(
@@ -74,7 +83,7 @@ def test_entry_points_load_installed_plugins(tmp_path):
         from swarmcomm.comm import names
         from swarmcomm.tasks import names as tasks
         print(sorted(set(names()) & {"nearest1", "metric"}), "drift" in tasks())
-    ''', tmp_path)
+    ''', site, work)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "['metric', 'nearest1'] True"
 
@@ -116,14 +125,15 @@ def test_metric_plugins_by_entry_point_and_registered_first(tmp_path):
     ''', tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "['D', 'PEAKDEG']"
-    (tmp_path / "peakplugin.py").rename(tmp_path / "peakdist.py")
-    dist = tmp_path / "peakdist-0.1.dist-info"
+    site, work = installed(tmp_path)
+    (tmp_path / "peakplugin.py").rename(site / "peakdist.py")
+    dist = site / "peakdist-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: peakdist\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text("[swarmcomm.metrics]\nPEAKDEG = peakdist:PeakDegree\n")
     out = run_python('''
         from swarmcomm.tasks.base import metric_catalog
         print("PEAKDEG" in metric_catalog(), metric_catalog()["PEAKDEG"].unit)
-    ''', tmp_path)
+    ''', site, work)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "True links"

@@ -1,4 +1,8 @@
-"""Plugins in campaigns: --plugin, a campaign file's plugins, and the check of the workers."""
+"""Plugins in campaigns: --plugin, a campaign file's plugins, and the check of the workers.
+
+The plugin module lies in the folder the command runs in, so every command that imports it
+names that folder with ``--plugin-path .`` (plugins are never imported from the current folder
+otherwise: tests/test_plugin_safety.py)."""
 
 import subprocess
 import sys
@@ -38,18 +42,18 @@ def plugin_dir(tmp_path):
 @pytest.mark.slow
 def test_plugin_on_the_command_line_reaches_two_workers(plugin_dir):
     out = swarmcomm(["campaign", "run", "c.yaml", "--db", "c.sqlite", "--workers", "2",
-                     "--plugin", "myplugin", "--no-progress"], plugin_dir)
+                     "--plugin", "myplugin", "--plugin-path", ".", "--no-progress"], plugin_dir)
     assert out.returncode == 0, out.stderr
     assert "4 trials done, 0 failed" in out.stdout
     out = swarmcomm(["simulate", "drift", "--model", "nearest1", "--plugin", "myplugin",
-                     "--N", "10", "--steps", "5", "--json"], plugin_dir)
+                     "--plugin-path", ".", "--N", "10", "--steps", "5", "--json"], plugin_dir)
     assert out.returncode == 0, out.stderr
 
 
 @pytest.mark.slow
 def test_campaign_file_names_its_plugins(plugin_dir):
     out = swarmcomm(["campaign", "run", "with_plugins.yaml", "--db", "p.sqlite", "--workers",
-                     "2", "--no-progress"], plugin_dir)
+                     "2", "--plugin-path", ".", "--no-progress"], plugin_dir)
     assert out.returncode == 0, out.stderr
     assert "4 trials done, 0 failed" in out.stdout
 

@@ -97,10 +97,11 @@ def test_a_metric_in_one_file_is_recorded_stored_and_analysed(tmp_path):
     (tmp_path / "peakplugin.py").write_text(PEAK)
     (tmp_path / "c.yaml").write_text(CAMPAIGN)
     out = _run(["campaign", "run", "c.yaml", "--db", "c.sqlite", "--workers", "2",
-                "--plugin", "peakplugin", "--no-progress"], tmp_path)
+                "--plugin", "peakplugin", "--plugin-path", ".", "--no-progress"], tmp_path)
     assert out.returncode == 0, out.stderr
     assert "8 trials done, 0 failed" in out.stdout
-    out = _run(["export", "c.sqlite", "--out", "c.csv", "--plugin", "peakplugin"], tmp_path)
+    out = _run(["export", "c.sqlite", "--out", "c.csv", "--plugin", "peakplugin",
+                "--plugin-path", "."], tmp_path)
     assert out.returncode == 0, out.stderr
     frame = pd.read_csv(tmp_path / "c.csv")
     disperse = frame[frame["task"] == "disperse"]
@@ -108,7 +109,8 @@ def test_a_metric_in_one_file_is_recorded_stored_and_analysed(tmp_path):
     assert frame.loc[frame["task"] == "avoid", "PEAKDEG"].isna().all()  # not its task
     # the peak is at least the mean over the iterations
     assert (disperse["PEAKDEG"] >= disperse["DEG"] - 1e-12).all()
-    out = _run(["analyze", "c.sqlite", "--out", "rep", "--plugin", "peakplugin"], tmp_path)
+    out = _run(["analyze", "c.sqlite", "--out", "rep", "--plugin", "peakplugin",
+                "--plugin-path", "."], tmp_path)
     assert out.returncode == 0, out.stderr
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "### disperse: PEAKDEG" in md and "| PEAKDEG | largest mean out-degree" in md

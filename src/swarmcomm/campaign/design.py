@@ -22,8 +22,10 @@ Schema
     seed: 7                     # int >= 0, the campaign seed (default 0)
     trials: 3                   # int >= 1, replicates per cell (default 1; --trials overrides)
     batch_size: 32              # int >= 1, most trials per simulate_batch call (default 32)
-    plugins: [mypkg.models]     # modules to import first, here and on every worker: they
-                                #   register their models and tasks (default none)
+    plugins: [mypkg.models]     # modules that register the models and tasks named below,
+                                #   imported only by commands that run trials, here and on
+                                #   every worker; reading or planning never imports them
+                                #   (default none)
     series: false               # also store every trial's per-iteration series (NCC, SCC,
                                 #   I, DEG, POL, MIL) in the database (default false)
     common:                     # applies to every task (optional)
@@ -55,6 +57,14 @@ Factors and cells
     ``model`` and ``task`` are chosen by ``models`` and ``tasks``, never as parameters, and
     ``n_top`` is swept inside a model entry (``{topological: {n_top: [...]}}``).
 
+Plugins
+    Reading a campaign never imports code. Its ``plugins`` are recorded; names that no
+    registry knows yet (a plugin's models and tasks) are checked when :meth:`Campaign.import_plugins`
+    has imported them, which ``campaign run`` does before any trial (from installed packages or
+    ``--plugin-path`` folders, never the current folder: :func:`swarmcomm.registry.load_plugins`).
+    Until then the rest of the campaign is validated and :meth:`Campaign.unresolved` lists the
+    names left to check.
+
 Trial keys and seeds
     A trial's key is ``task/model[,param=value...]/factor=level,.../replicate`` with factors
     sorted by name (relative factors under their ``_ratio`` name, levels of equal value written
@@ -79,7 +89,8 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-from collections.abc import Iterator, Sequence
+import sys
+from collections.abc import Collection, Iterator, Sequence
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -197,7 +208,11 @@ class Campaign:
         Where the definition came from (for messages).
     validate : bool
         Check names against the registries and build every cell's configuration now (the
-        default); False keeps the structure only (enough for :meth:`counts`).
+        default; names only the campaign's plugins provide wait for :meth:`import_plugins`
+        while those are not imported); False keeps the structure only (enough for
+        :meth:`counts`).
+    plugins : sequence of str
+        Plugin modules the campaign needs, recorded here, imported by :meth:`import_plugins`.
     """
 
     def __init__(self, name: str, seed: int, trials: int, tasks: Sequence[TaskDesign],
@@ -219,7 +234,65 @@ class Campaign:
         self.source = source
         self._check_size()
         if validate:
+            self._validate()
+
+    def _validate(self) -> None:
+        """Everything now, or, while plugins are not imported, all but their names."""
+        missing = self.unresolved() if self.pending_plugins else ([], [])
+        if not any(missing):
             _ = self.cells
+            return
+        tasks, models = (set(names) for names in missing)
+        _check_registries(self, skip_tasks=tasks, skip_models=models)
+        known = [m for m in self.models if m.model not in models]
+        for design in self.tasks:
+            if design.task not in tasks and known:
+                _task_cells(design, known, self.source, 0)  # the values of what is known
+
+    @property
+    def pending_plugins(self) -> tuple[str, ...]:
+        """The campaign's plugin modules not imported yet in this process."""
+        return tuple(p for p in self.plugins if p not in sys.modules)
+
+    def unresolved(self) -> tuple[list[str], list[str]]:
+        """The task and model names no registry knows (yet): a plugin's, until imported.
+
+        Returns
+        -------
+        tuple of (list of str, list of str)
+            Unknown task names and unknown communication-model names, in campaign order.
+        """
+        from swarmcomm import comm
+
+        models = comm.names()
+        tasks = [d.task for d in self.tasks if d.task not in TASKS]
+        return tasks, list(dict.fromkeys(m.model for m in self.models if m.model not in models))
+
+    def import_plugins(self, paths: Sequence[str | Path] = ()) -> list[str]:
+        """Import the campaign's plugins, then validate every name they provide.
+
+        Only commands that run trials call it (``campaign run``, :func:`run_campaign`): reading
+        or planning a campaign never imports code.
+
+        Parameters
+        ----------
+        paths : sequence of path-like
+            Folders to import the plugins from first (``--plugin-path``); the current folder
+            is never searched unless named here (:func:`swarmcomm.registry.load_plugins`).
+
+        Returns
+        -------
+        list of str
+            The plugin modules.
+
+        Raises
+        ------
+        ConfigError
+            A plugin that cannot be imported, or a name that is still unknown.
+        """
+        done = load_plugins(self.plugins, paths, source=f"{self.source}: plugins")
+        _ = self.cells
+        return done
 
     def _check_size(self) -> None:
         n_cells = sum(n for n, _ in self.counts().values())
@@ -268,9 +341,11 @@ class Campaign:
         plugins = top.get("plugins", [])
         if isinstance(plugins, str):
             plugins = [plugins]
-        if not isinstance(plugins, list) or not all(isinstance(p, str) and p for p in plugins):
+        if not isinstance(plugins, list) or not all(
+                isinstance(p, str) and all(part.isidentifier() for part in p.split("."))
+                for p in plugins):
             raise _fail(source, "plugins", f"expected a list of module names, got {plugins!r}")
-        load_plugins(plugins)  # before any name is checked: they register models and tasks
+        # Recorded, never imported here: reading a campaign runs no code (import_plugins).
         series = top.get("series", False)
         if not isinstance(series, bool):
             raise _fail(source, "series", f"expected true or false, got {series!r}")
@@ -411,15 +486,16 @@ class Campaign:
 
     def run(self, db_path: str | Path, *, workers: int | None = None,
             scheduler: str | None = None, batch_size: int | None = None,
-            progress: bool = False) -> Any:
-        """Run or resume the campaign into a results database.
+            progress: bool = False, plugin_path: Sequence[str | Path] = ()) -> Any:
+        """Run or resume the campaign into a results database (its plugins imported first,
+        from installed packages or ``plugin_path``).
 
         See :func:`swarmcomm.campaign.runner.run_campaign` (same parameters, same result).
         """
         from swarmcomm.campaign.runner import run_campaign
 
         return run_campaign(self, db_path, workers=workers, scheduler=scheduler,
-                            batch_size=batch_size, progress=progress)
+                            batch_size=batch_size, progress=progress, plugin_path=plugin_path)
 
 
 def cell_config_json(cfg: TrialConfig) -> str:
@@ -435,17 +511,25 @@ def config_from_json(text: str) -> TrialConfig:
 
 
 # ----------------------------------------------------------------------------- validation
-def _check_registries(campaign: Campaign) -> None:
-    """Tasks, models and parameter names exist; no parameter is set twice."""
+def _check_registries(campaign: Campaign, skip_tasks: Collection[str] = (),
+                      skip_models: Collection[str] = ()) -> None:
+    """Tasks, models and parameter names exist; no parameter is set twice.
+
+    ``skip_tasks`` and ``skip_models`` are names left to the campaign's plugins, not imported
+    yet: they are not checked.
+    """
     from swarmcomm import comm
 
     src = campaign.source
     known_models = comm.names()
     config_fields = flat_fields(None)
+    pending = campaign.pending_plugins
+    hint = (f"; the campaign's plugins ({', '.join(pending)}) are not imported: reading a "
+            "campaign never imports code, running it does" if pending else "")
     for i, level in enumerate(campaign.models):
-        if level.model not in known_models:
+        if level.model not in known_models and level.model not in skip_models:
             raise _fail(src, f"models[{i}]", f"unknown communication model '{level.model}' "
-                        f"(known: {', '.join(known_models)})")
+                        f"(known: {', '.join(known_models)}){hint}")
         for name, _ in level.params:
             if name not in config_fields:
                 raise _fail(src, f"models[{i}].{level.model}.{name}",
@@ -455,11 +539,13 @@ def _check_registries(campaign: Campaign) -> None:
     model_params = {name: level.model for level in campaign.models for name, _ in level.params}
     for design in campaign.tasks:
         where = f"tasks.{design.task}"
+        if design.task in skip_tasks:
+            continue
         try:
             TASKS.get(design.task)  # a registered task, or a combination (goal+avoid)
         except ConfigError as err:
-            raise _fail(src, where, str(err) if COMBINE in design.task else
-                        f"unknown task (known: {', '.join(known_tasks)})") from None
+            raise _fail(src, where, (str(err) if COMBINE in design.task else
+                        f"unknown task (known: {', '.join(known_tasks)})") + hint) from None
         if design.task in campaign.primary:
             try:
                 check_primary(design.task, campaign.primary[design.task])

@@ -6,6 +6,7 @@ results database.
 
 from __future__ import annotations
 
+import dataclasses
 import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,6 +37,9 @@ class BatchJob:
         Plugin modules the worker imports first (they register models and tasks).
     series : bool
         Return every trial's per-iteration series too.
+    plugin_path : tuple of str
+        The ``--plugin-path`` folders the plugins are imported from first: the driver's rule
+        (:func:`swarmcomm.registry.load_plugins`: never the worker's current folder).
     """
 
     config: str
@@ -43,6 +47,7 @@ class BatchJob:
     seeds: tuple[int, ...]
     plugins: tuple[str, ...] = ()
     series: bool = False
+    plugin_path: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -56,9 +61,11 @@ class BatchResult:
 
 
 def probe_worker(plugins: Sequence[str], models: Sequence[str], tasks: Sequence[str],
-                 metrics: Sequence[str] = ()) -> dict[str, Any]:
+                 metrics: Sequence[str] = (), plugin_path: Sequence[str] = ()
+                 ) -> dict[str, Any]:
     """What a worker knows: its swarmcomm version, and the models, tasks and metric plugins it
-    lacks after importing ``plugins`` (``error`` when a plugin cannot be imported there)."""
+    lacks after importing ``plugins`` from ``plugin_path`` and the installed packages
+    (``error`` when a plugin cannot be imported there)."""
     import swarmcomm
     from swarmcomm.comm.base import MODELS
     from swarmcomm.metrics.base import METRICS
@@ -67,7 +74,7 @@ def probe_worker(plugins: Sequence[str], models: Sequence[str], tasks: Sequence[
     out: dict[str, Any] = {"version": swarmcomm.__version__, "error": "", "missing": [],
                            "fingerprint": code_fingerprint()}
     try:
-        load_plugins(plugins)
+        load_plugins(plugins, plugin_path)
     except ConfigError as err:
         out["error"] = str(err)
         return out
@@ -117,7 +124,7 @@ def _outcomes(job: BatchJob) -> list[TrialOutcome]:
         One per key, in order.
     """
     try:
-        load_plugins(job.plugins)
+        load_plugins(job.plugins, job.plugin_path)
         cfg = config_from_json(job.config)
     except Exception as err:  # a worker with another swarmcomm: nothing can run
         return failed_outcomes(job.keys, error_text(err))
@@ -127,8 +134,7 @@ def _outcomes(job: BatchJob) -> list[TrialOutcome]:
         if len(job.keys) == 1:
             return failed_outcomes(job.keys, error_text(err))
         return [out for k, s in zip(job.keys, job.seeds, strict=True)
-                for out in _outcomes(BatchJob(job.config, (k,), (s,), job.plugins,
-                                              job.series))]
+                for out in _outcomes(dataclasses.replace(job, keys=(k,), seeds=(s,)))]
     return [TrialOutcome(k, "done", dict(r.metrics), float(r.wall_time),
                          series=dict(r.series) if job.series else None)
             for k, r in zip(job.keys, results, strict=True)]
