@@ -17,14 +17,18 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
+from swarmcomm.bounds import MAX_INT
 from swarmcomm.configure import make_config
+from swarmcomm.errors import ConfigError
 from swarmcomm.simulate import simulate_batch
+from swarmcomm.stepper import check_batch_memory
 
 __all__ = ["measure", "run_bench", "campaign_throughput", "sample_cells", "project_from_rates",
-           "TARGETS"]
+           "check_bench", "check_throughput", "TARGETS"]
 
 #: The project's speed targets at N = 200, agent-steps per second on one core.
 TARGETS = {"metric": 5e6, "topological": 2e6, "visual": 0.5e6}
@@ -48,9 +52,43 @@ def measure(model: str, n: int, seconds: float = 1.0, seed: int = 1) -> float:
         steps = int(steps * max(2.0, 1.2 * seconds / max(dt, 1e-3)))
 
 
+#: Most seconds one measurement may take (``--seconds``).
+MAX_SECONDS = 3600.0
+
+
+def check_bench(models: Sequence[str], sizes: Sequence[int], seconds: float) -> None:
+    """:class:`ConfigError` for a bad ``--models``, ``--sizes`` or ``--seconds``, before any
+    output: every (model, size) must make a configuration (N within its field's bounds, the
+    arena side within width's) and the time budget must be finite and in (0, 3600] s."""
+    from swarmcomm.bounds import check_count, check_real, field_limits
+    from swarmcomm.config import SwarmConfig
+
+    check_real(seconds, "--seconds", 0.0, MAX_SECONDS, lo_open=True)
+    if not models or not sizes:
+        raise ConfigError("bench needs at least one model and one size",
+                          field="models" if not models else "sizes")
+    lo, hi, _ = field_limits(SwarmConfig, "N")
+    for n in sizes:
+        check_count(n, "--sizes", int(lo), int(hi))
+    for model in models:
+        for n in sizes:
+            try:
+                check_batch_memory(_config(model, n, 5), 1)
+            except ConfigError as err:
+                raise ConfigError(f"--models {model} --sizes {n}: {err}", field=err.field) \
+                    from None
+
+
 def run_bench(models: Sequence[str], sizes: Sequence[int], seconds: float = 1.0,
               out: Callable[[str], None] = print) -> dict[tuple[str, int], float]:
-    """Print and return agent-steps/s per (model, N)."""
+    """Print and return agent-steps/s per (model, N).
+
+    Raises
+    ------
+    ConfigError
+        A bad model, size or time budget (:func:`check_bench`), before anything is printed.
+    """
+    check_bench(models, sizes, seconds)
     out(f"swarmcomm bench: {os.cpu_count()} cores on this machine; one core used; "
         f"flock task, constant density (side = 1000 px * sqrt(N / 200))")
     out("agent-steps per second (M = 10^6), graph metrics included")
@@ -124,6 +162,19 @@ def _run_cell(args: tuple) -> tuple[tuple[str, str], float, int]:
     return (cfg.task, cfg.comm.model), time.perf_counter() - t0, len(seeds)
 
 
+def check_throughput(every: int, workers: int, trials: int) -> Any:
+    """The sampled campaign of :func:`campaign_throughput` (``paper`` with ``trials``
+    replicates), after checking its arguments: :class:`ConfigError` for ``every`` below 1,
+    ``workers`` outside [1, :func:`swarmcomm.bounds.max_workers`] or ``trials`` the design
+    refuses, before any pool starts."""
+    from swarmcomm.bounds import check_count, max_workers
+    from swarmcomm.campaign.design import load_campaign
+
+    check_count(every, "--every", 1, MAX_INT)
+    check_count(workers, "--workers", 1, max_workers())
+    return load_campaign("paper", trials=trials)
+
+
 def campaign_throughput(every: int = 24, workers: int = 2, trials: int = 1,
                         out: Callable[[str], None] = print) -> dict[str, float]:
     """Trials per second on a stratified sample of the paper preset's cells.
@@ -132,12 +183,18 @@ def campaign_throughput(every: int = 24, workers: int = 2, trials: int = 1,
     ``trials`` replicates each in one batch as a campaign runs them, on ``workers`` processes;
     the full 115,200-trial campaign is projected from the sampled mean trial cost per (task,
     model level), weighted by its share of the campaign.
+
+    Raises
+    ------
+    ConfigError
+        A bad ``every``, ``workers`` or ``trials`` (:func:`check_throughput`), before any
+        process starts.
     """
     from concurrent.futures import ProcessPoolExecutor
 
     from swarmcomm.campaign.design import load_campaign
 
-    campaign = load_campaign("paper", trials=trials)
+    campaign = check_throughput(every, workers, trials)
     cells = sample_cells(campaign.cells, every)
     jobs = [(c.config, list(range(trials))) for c in cells]
     # Warm every worker's kernels (numba's on-disk cache) before the clock starts.

@@ -91,6 +91,19 @@ def _check_seed(seed: Any) -> None:
         raise ConfigError(f"--seed must be in [0, 2**63), got {seed}", field="seed")
 
 
+#: Names that ``--set`` refuses: they are arguments of ``simulate`` itself, not configuration
+#: fields (``model`` is one, but ``--model`` gives it: two spellings would disagree).
+SET_REFUSED = {"task": "give the task as the first argument (simulate goal)",
+               "seed": "give it with --seed", "model": "give it with --model"}
+
+
+def check_set_name(name: str) -> None:
+    """:class:`ConfigError` for a ``--set`` name that is an argument of the command."""
+    if name in SET_REFUSED:
+        raise ConfigError(f"--set {name}=...: '{name}' is an argument of simulate, not a "
+                          f"parameter: {SET_REFUSED[name]}", field="set")
+
+
 def _parse_value(text: str) -> Any:
     low = text.strip().lower()
     if low in ("none", "null"):
@@ -100,10 +113,17 @@ def _parse_value(text: str) -> Any:
 
 # ----------------------------------------------------------------------------- simulate
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from swarmcomm.files import check_output_path
     from swarmcomm.simulate import simulate_batch
 
+    # Outputs first: a path that cannot be written is named before the trial runs.
+    inputs = [args.from_db] if args.from_db else []
+    if args.render is not None:
+        check_output_path(args.render, "render", inputs)
+    if args.save is not None:
+        check_output_path(args.save, "save", inputs)
     if args.from_db:
-        if args.save:
+        if args.save is not None:
             raise ConfigError("--save runs the trial anew: give its configuration and --seed, "
                               "not --from-db", field="save")
         if not args.key:
@@ -119,26 +139,31 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             name, eq, value = item.partition("=")
             if not eq or not name.strip():
                 raise ConfigError(f"--set takes NAME=VALUE, got {item!r}", field="set")
+            check_set_name(name.strip())
             overrides[name.strip()] = _parse_value(value)
         if args.model is not None:
             overrides["model"] = args.model
         cfg = make_config(args.task, **overrides)
         record: set[int] = set()
-        if args.render:
+        if args.render is not None:
             from swarmcomm.render import frames_for
 
             record.update(frames_for(cfg.steps, at=args.at, path=args.render))
-        if args.save:
+        if args.save is not None:
             from swarmcomm.trajectory import check_path, trajectory_frames
 
             check_path(args.save)
+            from swarmcomm.stepper import check_batch_memory
+
+            # Every iteration is kept: refuse before even listing them.
+            check_batch_memory(cfg, 1, frames=cfg.steps + 1)
             record.update(trajectory_frames(cfg.steps))
         result = simulate_batch(cfg, [args.seed], record=sorted(record) or None)[0]
-    if args.render:
+    if args.render is not None:
         from swarmcomm.render import render
 
         render(result, args.render, at=args.at)
-    if args.save:
+    if args.save is not None:
         from swarmcomm.trajectory import save_trajectory
 
         save_trajectory(result, args.save)
@@ -155,7 +180,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         for name, value in result.metrics.items():
             print(f"  {name:>8} = {value:12.4f}   {describe_metric(name)}")
-        if args.render:
+        if args.render is not None:
             print(f"rendered {args.render}")
     return 0
 
@@ -204,8 +229,13 @@ def _add_simulate(sub) -> None:
 
 # ----------------------------------------------------------------------------- bench
 def cmd_bench(args: argparse.Namespace) -> int:
-    from swarmcomm.bench import campaign_throughput, run_bench
+    from swarmcomm.bench import campaign_throughput, check_bench, check_throughput, run_bench
 
+    # Every option first: a bad --every is not found after the per-model table's minutes.
+    if not args.no_models:
+        check_bench(args.models, args.sizes, args.seconds)
+    if args.campaign:
+        check_throughput(args.every, args.workers, args.trials)
     if not args.no_models:
         run_bench(models=args.models, sizes=args.sizes, seconds=args.seconds, out=print)
     if args.campaign:
@@ -219,15 +249,19 @@ def _add_bench(sub) -> None:
                        description="Agent-steps per second of whole trials (graph metrics "
                        "included) on one core, constant density, kernels compiled first.")
     p.add_argument("--models", nargs="+", default=["metric", "topological", "visual"])
-    p.add_argument("--sizes", nargs="+", type=int, default=[50, 200, 1000, 5000])
-    p.add_argument("--seconds", type=float, default=1.0, help="time budget per measurement")
+    p.add_argument("--sizes", nargs="+", type=int, default=[50, 200, 1000, 5000],
+                   help="swarm sizes N, each within N's bounds [1, 100000] "
+                   "[50 200 1000 5000]")
+    p.add_argument("--seconds", type=float, default=1.0, help="time budget per measurement, "
+                   "s, in (0, 3600] [1]")
     p.add_argument("--campaign", action="store_true", help="also campaign throughput on a "
                    "sample of the paper preset, with the projected time of the full campaign")
     p.add_argument("--every", type=int, default=24, help="with --campaign: sample about one "
-                   "cell in k of each task and model level (seeded) [24]")
+                   "cell in k (k >= 1) of each task and model level (seeded) [24]")
     p.add_argument("--trials", type=int, default=1, help="with --campaign: replicates per "
                    "sampled cell, run as one batch like a campaign's [1]")
-    p.add_argument("--workers", type=int, default=2, help="with --campaign: processes [2]")
+    p.add_argument("--workers", type=int, default=2, help="with --campaign: processes, from "
+                   "1 to 4 per usable core [2]")
     p.add_argument("--no-models", action="store_true", help="skip the per-model table")
     p.set_defaults(func=cmd_bench)
 
@@ -235,6 +269,7 @@ def _add_bench(sub) -> None:
 # ----------------------------------------------------------------------------- figure
 def cmd_figure(args: argparse.Namespace) -> int:
     from swarmcomm.analysis.inputs import check_dpi, figure_formats
+    from swarmcomm.files import check_output_path
 
     formats = figure_formats(args.format) if args.format else None
     dpi = check_dpi(args.dpi)
@@ -244,16 +279,20 @@ def cmd_figure(args: argparse.Namespace) -> int:
 
         if args.db is None:
             raise ConfigError("figure series needs a results database (DB.sqlite)", field="db")
-        out = args.out or "series.png"
+        _check_n_top(args.n_top)
+        out = args.out if args.out is not None else "series.png"
+        check_output_path(out, inputs=[args.db])  # before reading the database
         path = plot_series(load_series(args.db), out, series=args.series.split(","),
                            n_top=args.n_top, dpi=dpi, formats=formats)
         print(f"wrote {path}")
         return 0
+    if args.out is not None:
+        check_output_path(args.out)
     models = [m for m in args.models.split(",") if m]
     if args.kind == "models":
         from swarmcomm.figure_models import figure_models
 
-        path = figure_models(args.out or "models.png", N=args.N, seed=args.seed, models=models,
+        path = figure_models("models.png" if args.out is None else args.out, N=args.N, seed=args.seed, models=models,
                              at=args.at or 0, formats=formats, dpi=dpi)
         print(f"wrote {path}" + (f" (and {', '.join(formats[1:])})" if formats and
                                  len(formats) > 1 else ""))
@@ -261,11 +300,20 @@ def cmd_figure(args: argparse.Namespace) -> int:
     from swarmcomm.figure_tasks import figure_tasks
 
     tasks = [t for t in args.tasks.split(",") if t] if args.tasks else None
-    path = figure_tasks(args.out or "tasks.png", models=models, tasks=tasks, N=args.N,
+    path = figure_tasks("tasks.png" if args.out is None else args.out, models=models, tasks=tasks, N=args.N,
                         seed=args.seed, at=args.at, formats=formats, dpi=dpi)
     print(f"wrote {path}" + (f" (and {', '.join(formats[1:])})" if formats and
                              len(formats) > 1 else ""))
     return 0
+
+
+def _check_n_top(n_top: int) -> None:
+    """``--n-top`` has the bounds of the configuration field n_top."""
+    from swarmcomm.bounds import check_count, field_limits
+    from swarmcomm.config import CommConfig
+
+    lo, hi, _ = field_limits(CommConfig, "n_top")
+    check_count(n_top, "--n-top", int(lo), int(hi))
 
 
 def _add_figure(sub) -> None:
@@ -281,12 +329,14 @@ def _add_figure(sub) -> None:
     p.add_argument("--series", default="NCC,POL,MIL,DEG", metavar="S1,S2",
                    help="with series: the series drawn [NCC,POL,MIL,DEG]")
     p.add_argument("--n-top", type=int, default=7, dest="n_top",
-                   help="with series: n_top of the topological model shown [7]")
-    p.add_argument("--N", type=int, default=50)
+                   help="with series: n_top of the topological model shown, from 1 to "
+                   "100000 [7]")
+    p.add_argument("--N", type=int, default=50, help="agents, within N's bounds [50]")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--at", type=int, default=None, help="iteration shown in every panel "
-                   "(models: of the free-swarming trial, under the metric model) [tasks: "
-                   "one per task; models: 0, the start]")
+                   "(models: of the free-swarming trial, under the metric model), from 0 to "
+                   "the longest row's trial (tasks) or to 10000000 (models) [tasks: one per "
+                   "task; models: 0, the start]")
     p.add_argument("--tasks", default=None, metavar="T1,T2",
                    help="with tasks: the rows (default: the study's six tasks)")
     p.add_argument("--models", default="metric,topological,visual", metavar="M1,M2",
@@ -326,8 +376,10 @@ def _add_reproduce(sub) -> None:
     p.add_argument("--trials", type=int, default=DEFAULT_TRIALS,
                    help=f"trials per cell (the study: 25) [default: {DEFAULT_TRIALS}]")
     p.add_argument("--out", default="study", help="output folder [study]")
-    p.add_argument("--workers", type=int, default=None, help="local worker processes [all cores]")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes, at "
+                   "most 4 per usable core [all cores]")
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address tcp://HOST:PORT, "
+                   "reached before anything is written")
     p.add_argument("--reference", default=None, help="CSV of reference values (task, metric, "
                    "model, mean, sd)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -354,12 +406,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_campaign(sub)
     add_analyze(sub)
     _add_reproduce(sub)
-    from swarmcomm.registry import PLUGIN_HELP
+    from swarmcomm.registry import PLUGIN_HELP, PLUGIN_PATH_HELP
 
     # Every command accepts --plugin (main() has already imported the modules it names).
     for command in _subparsers(parser):
         command.add_argument("--plugin", action="append", default=[], metavar="MODULE",
                              help=PLUGIN_HELP)
+        command.add_argument("--plugin-path", action="append", default=[], dest="plugin_path",
+                             metavar="DIR", help=PLUGIN_PATH_HELP)
     return parser
 
 
@@ -422,16 +476,17 @@ numba_event.register("numba:compile", _COMPILE_NOTICE)
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``swarmcomm`` command; returns the exit code."""
-    from swarmcomm.registry import load_plugins, plugin_args
-
+    from swarmcomm.registry import load_plugins, plugin_args, plugin_path_args
 
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        load_plugins(plugin_args(argv))  # first: plugin tasks add options to the parser
+        # first: plugin tasks add options to the parser; never from the current folder
+        # unless --plugin-path names it (README, security notes)
+        load_plugins(plugin_args(argv), plugin_path_args(argv))
+        parser = build_parser()  # lists the models and tasks: loads the entry points
     except ConfigError as err:
         print(f"swarmcomm: error: {err}", file=sys.stderr)
         return 2
-    parser = build_parser()
     known = {s for p in _subparsers(parser) for a in p._actions for s in a.option_strings}
     argv = [_dashed(arg, known) for arg in argv]
     args, extra = parser.parse_known_args(argv)

@@ -52,7 +52,7 @@ class ArenaConfig(_Frozen):
     height: float = Field(1000.0, gt=0, le=1e6, description="arena height, px (docs/model.md section 1)")
     obstacle_radius: float = Field(30.0, gt=0, le=1e6, description="radius of circular obstacles, px (docs/model.md section 1)")
     wall_margin: float | None = Field(
-        None, gt=0, description="distance from a wall or obstacle surface at which the environment "
+        None, gt=0, le=1e6, description="distance from a wall or obstacle surface at which the environment "
         "force acts, px; None means r_r (docs/model.md section 4.3)")
     w_obstacle: float = Field(1.0, ge=0, le=1e6, description="weight of the push away from an obstacle "
                               "centre, in units of the swarming force (docs/model.md section 4.3: simple on purpose)")
@@ -62,7 +62,7 @@ class SwarmConfig(_Frozen):
     """The agents: size, speed and heading noise."""
 
     N: int = Field(100, ge=1, le=100_000, description="number of agents (docs/model.md section 7: middle level of {50, 100, 200})")
-    body_radius: float = Field(3.0, gt=0, description="agent body radius, px (docs/model.md section 2)")
+    body_radius: float = Field(3.0, gt=0, le=1e6, description="agent body radius, px (docs/model.md section 2)")
     speed: float = Field(2.0, gt=0, le=1e6, description="constant speed, px per iteration (docs/model.md section 2)")
     noise_sigma: float = Field(0.05, ge=0, le=1e3, description="SD of the Gaussian angular noise, rad (docs/model.md section 4.4)")
     max_turn: float = Field(0.15, gt=0, le=math.pi, description="maximum turn per iteration, rad (docs/model.md section 4.4)")
@@ -72,7 +72,7 @@ class SwarmConfig(_Frozen):
     contact_sweeps: int = Field(500, ge=1, le=100_000, description="cap on the contact sweeps per "
                                 "iteration; the deepest overlap left is the metric OVL, px")
     start_spacing: float | None = Field(
-        None, gt=0, description="start disk area per agent is start_spacing**2, px; None means r_r, "
+        None, gt=0, le=1e6, description="start disk area per agent is start_spacing**2, px; None means r_r, "
         "so a new swarm starts inside its members' attraction zones")
 
 

@@ -92,6 +92,7 @@ def make_config(task: str = "flock", base: TrialConfig | None = None,
     get_model(cfg.comm.model)  # raises ConfigError for an unknown model
     check_components(cfg.comm)  # the hybrid's hybrid_a and hybrid_b name models too
     cfg._default_steps = spec.default_steps
-    if isinstance(spec, Composite):
-        spec.configs(cfg)  # each component's configuration must hold too (its obstacles fit)
+    # What the task builds must fit (targets in the arena, start groups ...): refused here,
+    # before a trial allocates; a combination checks each component's configuration.
+    spec.check(cfg)
     return cfg

@@ -35,9 +35,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from swarmcomm import glyphs, legend
+from swarmcomm.bounds import field_limits
 from swarmcomm.comm.base import get_model
 from swarmcomm.comm.graph import neighbor_graph
-from swarmcomm.config import ConfigError, TrialConfig
+from swarmcomm.config import ConfigError, RunConfig, TrialConfig
 from swarmcomm.drawing import pair_segments, polyline, triangles
 from swarmcomm.figure_tasks import check_formats, write_figure
 
@@ -113,8 +114,10 @@ def swarm_state(N: int = 50, seed: int = 1, *, at: int = 0, driver: str = "metri
     """
     from swarmcomm.simulate import simulate
 
-    if isinstance(at, bool) or int(at) != at or at < 0:
-        raise ConfigError(f"at must be an integer >= 0, got {at}", field="at")
+    top = field_limits(RunConfig, "steps")[1]  # the trial runs `at` iterations
+    if isinstance(at, bool) or int(at) != at or not 0 <= at <= top:
+        raise ConfigError(f"at must be an integer from 0 to {top:,.0f} (the longest trial), "
+                          f"got {at}", field="at")
     at = int(at)
     r = simulate("flock", model=driver, seed=seed, N=N, steps=max(at, 1), record=[at],
                  **factors)

@@ -26,6 +26,7 @@ from swarmcomm.stepper import (  # noqa: F401  (re-exported: the names users imp
     SERIES,
     Frame,
     Stepper,
+    check_batch_memory,
     comm_params,
     seed_sequence,
     solid_disks,
@@ -133,6 +134,8 @@ class _CompileClock(numba_event.Listener):
 def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequence],
                     record: Sequence[int] | None, clock: _CompileClock) -> list[TrialResult]:
     start = time.perf_counter()
+    if record:  # the frames too, before the first array (--save records every iteration)
+        check_batch_memory(cfg, len(seeds), frames=len(set(record)))
     run = Stepper(cfg, seeds)
     steps = cfg.steps
     recorded: set[int] = set(record or ())

@@ -45,7 +45,7 @@ from swarmcomm.metrics.order import order_parameters
 from swarmcomm.tasks.base import get_task
 
 __all__ = ["Stepper", "Frame", "SERIES", "CONTACT_TOL", "comm_params", "solid_disks",
-           "seed_sequence"]
+           "seed_sequence", "memory_estimate", "check_batch_memory"]
 
 #: Per-iteration graph series recorded for every task (averaged into the metric of that name).
 SERIES = ("NCC", "SCC", "I", "DEG", "POL", "MIL")
@@ -75,6 +75,52 @@ def seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}", field="seed")
     return np.random.SeedSequence(int(seed))
+
+
+#: Bytes per agent and trial of the step's arrays (state, graph, contact, task state), generous.
+_AGENT_BYTES = 512
+#: Bytes per iteration and trial of per-step arrays (a task's pre-drawn noise, the leader's).
+_STEP_BYTES = 8
+#: Bytes per recorded series row and trial (six float64 series).
+_ROW_BYTES = 8 * len(SERIES)
+#: Bytes per agent of a recorded frame (position, heading, its links at a typical degree).
+_FRAME_BYTES = 200
+
+
+def memory_estimate(cfg: TrialConfig, batch: int, frames: int = 0) -> tuple[int, str]:
+    """Bytes a batch of ``batch`` trials of ``cfg`` needs, recording ``frames`` iterations,
+    and the field that contributes most (``N``, ``steps`` or ``record``).
+
+    An upper estimate of what :class:`Stepper` and :func:`~swarmcomm.simulate.simulate_batch`
+    allocate (the neighbour graph's buffer grows with the links and is checked as it grows,
+    :meth:`swarmcomm.comm.base.Graph.fill`).
+    """
+    n, steps = cfg.swarm.N, cfg.steps
+    rows = -(-steps // cfg.run.metric_stride)
+    parts = {"N": batch * n * _AGENT_BYTES, "steps": batch * (steps * _STEP_BYTES
+                                                                + rows * _ROW_BYTES),
+             "record": batch * frames * n * _FRAME_BYTES}
+    # The dispersion metric D holds every pairwise distance of one trial at a time.
+    parts["N"] += 8 * (n * (n - 1) // 2)
+    return sum(parts.values()), max(parts, key=lambda k: parts[k])
+
+
+def check_batch_memory(cfg: TrialConfig, batch: int, frames: int = 0, copies: int = 1) -> None:
+    """:class:`ConfigError` when ``copies`` batches of ``batch`` trials of ``cfg`` (one per
+    worker process), recording ``frames`` iterations, would not fit the memory available
+    (:func:`swarmcomm.bounds.check_memory`), before anything is allocated."""
+    from swarmcomm.bounds import check_memory
+
+    need, field = memory_estimate(cfg, batch, frames)
+    hint = {"N": "lower N", "steps": "lower steps (or raise metric_stride)",
+            "record": "record fewer iterations (--save records every one: lower steps)"}[field]
+    if batch > 1 or copies > 1:
+        hint += ", the batch size or the number of workers"
+    what = (f"{copies} x " if copies > 1 else "") + (
+        f"a batch of {batch} trials" if batch > 1 else "a trial") + \
+        f" of {cfg.task} with N={cfg.swarm.N}, steps={cfg.steps}" + \
+        (f", recording {frames} iterations" if frames else "")
+    check_memory(copies * need, what, field, hint)
 
 
 def comm_params(cfg: TrialConfig) -> CommParams:
@@ -131,6 +177,7 @@ class Stepper:
         self.task = task = get_task(cfg.task)
         self.model = get_model(cfg.comm.model)
         seqs = [seed_sequence(s) for s in seeds]
+        check_batch_memory(cfg, len(seqs))  # before the first array
         gens = [trial_generator(s) for s in seqs]
         self.keys = np.array([trial_key(s) for s in seqs], np.uint64)
         self.ts = ts = task.init(cfg, gens)

@@ -19,11 +19,18 @@ _REQUIRED_COLUMNS = ("task", "model", "status")
 _REFERENCE_COLUMNS = ("task", "metric", "model", "mean", "sd")
 
 def check_options(n_top: int, alpha: float) -> None:
-    """Reject an alpha outside (0, 1) or an n_top that is not a positive integer."""
+    """Reject an alpha outside (0, 1) or an n_top outside the bounds of the configuration
+    field n_top."""
     if not isinstance(alpha, int | float) or not 0.0 < float(alpha) < 1.0:
         raise ConfigError(f"alpha must lie strictly between 0 and 1, got {alpha!r}", "alpha")
-    if isinstance(n_top, bool) or not isinstance(n_top, int | np.integer) or n_top < 1:
-        raise ConfigError(f"n_top must be a positive integer, got {n_top!r}", "n_top")
+    from swarmcomm.bounds import field_limits
+    from swarmcomm.config import CommConfig
+
+    top = int(field_limits(CommConfig, "n_top")[1])  # the configuration field's bound
+    if isinstance(n_top, bool) or not isinstance(n_top, int | np.integer) \
+            or not 1 <= n_top <= top:
+        raise ConfigError(f"n_top must be an integer from 1 to {top:,}, got {n_top!r}",
+                          "n_top")
 
 
 def check_posthoc(method: str) -> str:

@@ -79,8 +79,20 @@ def _contents(blocks: Sequence[Block]) -> list[tuple[int, str, str]]:
     return [(b.level, b.text, anchor(b.text)) for b in blocks
             if isinstance(b, Heading) and b.level in (2, 3)]
 
+#: Where raw HTML starts in Markdown (CommonMark: an open or closing tag, a comment, a
+#: declaration, a processing instruction, an autolink): ``<`` before a letter, /, ! or ?.
+_HTML_START = re.compile(r"<(?=[A-Za-z/!?])")
+
+
+def _md_text(text: object) -> str:
+    """Text for Markdown with any raw HTML made inert: the ``<`` that would open a tag is
+    written ``&lt;``, which renders as ``<``. Names come from campaign files (campaign, task,
+    model, metric, factor names): ``<script>`` must read as itself, as in report.html."""
+    return _HTML_START.sub("&lt;", str(text))
+
+
 def _md_cell(text: object) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    return _md_text(text).replace("|", "\\|").replace("\n", " ")
 
 
 _NUMBER = re.compile(r"^\s*(?:[<>]\s*)?[-+]?(?:\d[\d,]*\.?\d*|\.\d+)(?:e[-+]?\d+)?\s*%?\s*$|"
@@ -172,6 +184,7 @@ def _environment(markup: bool) -> jinja2.Environment:
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(_TEMPLATES), autoescape=markup,
                              undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
     env.filters["md"] = _md_cell
+    env.filters["mdtext"] = _md_text
     return env
 
 

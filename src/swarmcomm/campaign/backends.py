@@ -22,13 +22,18 @@ from typing import Any
 from swarmcomm.campaign.work import BatchJob, probe_worker, run_batch
 from swarmcomm.config import ConfigError
 
-__all__ = ["make_backend", "default_workers", "WorkerLost", "DASK_RETRIES",
-           "DASK_CONNECT_TIMEOUT"]
+__all__ = ["make_backend", "default_workers", "check_scheduler", "WorkerLost", "DASK_RETRIES",
+           "DASK_CONNECT_TIMEOUT", "DASK_PROBE_TIMEOUT"]
 
 #: Dask retries of a batch task that raised (run_batch itself never raises for a trial).
 DASK_RETRIES = 2
 #: How long to try reaching a Dask scheduler.
 DASK_CONNECT_TIMEOUT = "15s"
+#: Seconds to wait for a scheduler's port to accept a connection, before the Dask handshake:
+#: a wrong address is refused at once, not after the handshake's retries.
+DASK_PROBE_TIMEOUT = 5.0
+#: The default port of a Dask scheduler (an address without one).
+DASK_PORT = 8786
 
 class WorkerLost(Exception):
     """The process running a batch died (the batch is re-queued)."""
@@ -218,6 +223,89 @@ def _worker_version() -> str:
     return swarmcomm.__version__
 
 
+def check_scheduler(address: Any) -> str:
+    """A Dask scheduler address, checked before anything is created: its form (a scheme
+    dask.distributed knows, ``HOST:PORT``) and, for the network schemes, that something
+    listens on the port (:data:`DASK_PROBE_TIMEOUT`); :class:`ConfigError` otherwise.
+
+    Returns
+    -------
+    str
+        The address, stripped.
+    """
+    import socket
+
+    if not isinstance(address, str) or not address.strip():
+        raise ConfigError(f"--scheduler must be an address tcp://HOST:PORT, got {address!r}",
+                          field="scheduler")
+    text = address.strip()
+    try:
+        from distributed.comm.addressing import parse_address, parse_host_port
+        from distributed.comm.registry import backends
+    except ImportError as err:  # pragma: no cover - a dependency of the package
+        raise ConfigError(f"--scheduler needs dask.distributed ({err})",
+                          field="scheduler") from None
+    try:
+        scheme, loc = parse_address(text, strict=False)  # no scheme: tcp
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"--scheduler {text}: not an address ({err}); give tcp://HOST:PORT",
+                          field="scheduler") from None
+    if scheme not in backends:
+        raise ConfigError(f"--scheduler {text}: unknown scheme '{scheme}' (known: "
+                          f"{', '.join(sorted(backends))}); give tcp://HOST:PORT",
+                          field="scheduler")
+    if scheme in ("tcp", "tls", "ws", "wss"):
+        try:
+            host, port = parse_host_port(loc, default_port=DASK_PORT)
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"--scheduler {text}: not HOST:PORT ({err})",
+                              field="scheduler") from None
+        if not host or not 0 < int(port) < 65536:
+            raise ConfigError(f"--scheduler {text}: needs a host and a port from 1 to 65535",
+                              field="scheduler")
+        try:
+            socket.create_connection((host, int(port)), timeout=DASK_PROBE_TIMEOUT).close()
+        except OSError as err:  # refused, unknown host, timed out ...
+            why = err.strerror or str(err) or type(err).__name__
+            raise ConfigError(f"cannot reach the Dask scheduler at {text}: {why}",
+                              field="scheduler") from None
+    if scheme == "tcp":
+        # Something listens: ask it who it is. A server that is no Dask scheduler (a web
+        # server on that port) would keep the client's handshake waiting for ever.
+        reply = _identity(text, DASK_PROBE_TIMEOUT)
+        if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+            raise ConfigError(f"{text} is not a Dask scheduler (it answered "
+                              f"{str(reply)[:80]!r})", field="scheduler")
+    return text
+
+
+def _identity(address: str, timeout: float) -> Any:
+    """The ``identity`` reply of the Dask server at ``address``, within ``timeout`` seconds
+    in all (connection and handshake); :class:`ConfigError` when none comes."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask() -> Any:
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def in_thread() -> Any:  # a loop of its own: the caller's may be running (a notebook)
+        return asyncio.run(asyncio.wait_for(ask(), timeout))
+
+    with cf.ThreadPoolExecutor(1) as pool:
+        try:
+            return pool.submit(in_thread).result(timeout + 5)
+        except Exception as err:  # noqa: BLE001 - timeout, closed comm, protocol error ...
+            why = str(err) or type(err).__name__
+            raise ConfigError(f"the server at {address} does not answer as a Dask scheduler "
+                              f"within {timeout:g} s ({why})", field="scheduler") from None
+
+
 class _Dask:
     """An existing dask.distributed cluster, reached through its scheduler."""
 
@@ -229,11 +317,23 @@ class _Dask:
         except ImportError as err:  # pragma: no cover - a dependency of the package
             raise ConfigError(f"--scheduler needs dask.distributed ({err})",
                               field="scheduler") from None
-        self.address = address
+        self.address = address = check_scheduler(address)
         self.retries = retries
+        made: list[Any] = []
+
+        class _Tracked(Client):
+            # Keeps the client a failed constructor leaves, so that it is closed here: left to
+            # the garbage collector, its __del__ waits 30 s and prints a traceback.
+            def start(self, **kwargs: Any) -> Any:
+                made.append(self)
+                return super().start(**kwargs)
+
         try:
-            self.client = Client(address, timeout=DASK_CONNECT_TIMEOUT, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as err:
+            self.client = _Tracked(address, timeout=DASK_CONNECT_TIMEOUT, set_as_default=False)
+        except Exception as err:  # noqa: BLE001 - OSError, TimeoutError, ValueError ...
+            for client in made:
+                with contextlib.suppress(Exception):
+                    client.close(timeout=2)
             raise ConfigError(f"cannot reach the Dask scheduler at {address}: {err}",
                               field="scheduler") from None
         self._check_workers()

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from swarmcomm.cli_args import add_db, db_of
 from swarmcomm.config import ConfigError
-from swarmcomm.files import atomic_file, check_output_path
+from swarmcomm.files import atomic_file, check_database_path, check_output_path
 
 __all__ = ["add_parsers", "cmd_plan", "cmd_run", "cmd_status", "cmd_export"]
 
@@ -47,15 +47,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     """Print the cells and trials per task of a campaign and its total."""
     from swarmcomm.campaign.design import load_campaign
 
-    campaign = load_campaign(args.campaign, trials=args.trials)
+    campaign = load_campaign(args.campaign, trials=args.trials)  # never imports its plugins
     counts = campaign.counts()
+    pending = campaign.pending_plugins
+    tasks, models = campaign.unresolved() if pending else ([], [])
     if args.json:
         print(json.dumps({"name": campaign.name, "seed": campaign.seed,
                           "trials_per_cell": campaign.trials,
                           "models": [m.label for m in campaign.models],
                           "tasks": {t: {"cells": c, "trials": n} for t, (c, n) in counts.items()},
                           "total_cells": sum(c for c, _ in counts.values()),
-                          "total_trials": campaign.total_trials}, indent=2))
+                          "total_trials": campaign.total_trials,
+                          "plugins": list(campaign.plugins),
+                          "unchecked": {"tasks": tasks, "models": models}}, indent=2))
         return 0
     from rich.table import Table
 
@@ -65,7 +69,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         table.add_column(col, justify="right" if col in ("steps", "cells", "trials") else "left")
     for design in campaign.tasks:
         cells, trials = counts[design.task]
-        steps = _steps(design)
+        steps = "?" if design.task in tasks else _steps(design)
         factors = "; ".join(f"{f.name}" + (f" = {f.times} x" if f.times else "")
                             + " {" + ", ".join(str(v) for v in f.levels) + "}"
                             for f in design.factors) or "-"
@@ -76,6 +80,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     console = _console()
     console.print(table)
     console.print(f"total: {_count(campaign.total_trials)} trials in {_count(total_cells)} cells")
+    if tasks or models:
+        names = [f"task {t}" for t in tasks] + [f"model {m}" for m in models]
+        console.print(f"{', '.join(names)}: provided by plugin {', '.join(pending)} (not "
+                      "imported: planning never imports code; `campaign run` imports it and "
+                      "checks these names before any trial)")
     return 0
 
 
@@ -91,15 +100,18 @@ def _steps(design) -> str:
 # ----------------------------------------------------------------------------- run
 def cmd_run(args: argparse.Namespace) -> int:
     """Run or resume a campaign into ``--db``."""
+    from swarmcomm.bounds import MAX_INT, max_workers
     from swarmcomm.campaign.design import load_campaign
     from swarmcomm.campaign.runner import run_campaign
 
-    _check_count(args.workers, "--workers", 0)
-    _check_count(args.batch_size, "--batch-size", 1)
+    _check_count(args.workers, "--workers", 0, max_workers())
+    _check_count(args.batch_size, "--batch-size", 1, MAX_INT)  # the campaign file's bounds
+    check_database_path(args.db)  # a regular file or none, in a folder that exists
     campaign = load_campaign(args.campaign, trials=args.trials)
     report = run_campaign(campaign, args.db, workers=args.workers, scheduler=args.scheduler,
                           batch_size=args.batch_size, progress=not args.no_progress,
-                          plugins=getattr(args, "plugin", ()))
+                          plugins=getattr(args, "plugin", ()),
+                          plugin_path=getattr(args, "plugin_path", ()))
     console = _console()
     where = (f"Dask cluster {args.scheduler} ({report.workers} threads)" if args.scheduler
              else "this process" if report.backend == "inline"
@@ -124,10 +136,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _check_count(value: int | None, option: str, minimum: int) -> None:
+def _check_count(value: int | None, option: str, minimum: int, maximum: int) -> None:
+    field = option.lstrip("-").replace("-", "_")
     if value is not None and value < minimum:
-        raise ConfigError(f"{option} must be at least {minimum}, got {value}",
-                          field=option.lstrip("-").replace("-", "_"))
+        raise ConfigError(f"{option} must be at least {minimum}, got {value}", field=field)
+    if value is not None and value > maximum:
+        raise ConfigError(f"{option} must be at most {maximum:,}, got {value}", field=field)
 
 
 # ----------------------------------------------------------------------------- status
@@ -184,13 +198,13 @@ def cmd_export(args: argparse.Namespace) -> int:
     from swarmcomm.campaign.store import cell_configs, load_results, read_campaign, run_history
     from swarmcomm.provenance import versions
 
+    db = db_of(args)
+    check_output_path(args.out, inputs=[db])  # before reading a large database
     out = Path(args.out)
     fmt = args.format or {".csv": "csv", ".parquet": "parquet"}.get(out.suffix.lower())
     if fmt is None:
         raise ConfigError(f"cannot tell the format of {out}: give --format csv or parquet",
                           field="format")
-    check_output_path(out)  # before reading a large database
-    db = db_of(args)
     if args.series:
         from swarmcomm.campaign.store import load_series
 
@@ -199,7 +213,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         frame = load_results(db)
         configs = cell_configs(db)
         frame["config"] = [configs.get(k.rpartition("/")[0]) for k in frame["key"]]
-    with atomic_file(out) as tmp:  # a killed export leaves the old file, or none
+    with atomic_file(out, inputs=[db]) as tmp:  # a killed export leaves the old file, or none
         if fmt == "csv":
             frame.to_csv(tmp, index=False)
         else:
@@ -251,11 +265,11 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
                          description="Run the trials of a campaign that the database does not "
                                      "hold as done (a resume retries failed trials).")
     _add_campaign_arg(run)
-    run.add_argument("--db", required=True, type=Path, metavar="results.sqlite",
+    run.add_argument("--db", required=True, metavar="results.sqlite",
                      help="the results database (created when missing)")
     run.add_argument("--workers", type=int, default=None, metavar="W",
-                     help="local worker processes (default: every usable core; 0: this "
-                          "process)")
+                     help="local worker processes, at most 4 per usable core (default: every "
+                          "usable core; 0: this process)")
     run.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                      help="run on an existing Dask cluster instead of local processes")
     run.add_argument("--batch-size", type=int, default=None, dest="batch_size", metavar="B",
@@ -277,7 +291,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
     add_db(export)
     export.add_argument("--format", choices=("csv", "parquet"), default=None,
                         help="default: from the extension of --out")
-    export.add_argument("--out", required=True, type=Path, metavar="FILE")
+    export.add_argument("--out", required=True, metavar="FILE")
     export.add_argument("--series", action="store_true", help="the per-iteration series "
                         "instead (campaigns with series: true), one row per trial, series and "
                         "recorded iteration")

@@ -95,6 +95,13 @@ class Graph:
             need = int(self.nnz.max()) if self.nnz.size else 0
             if need <= self.indices.shape[1]:
                 return
+            # Links grow with the model's range (all-to-all at most): refuse rather than
+            # let the buffer exhaust the machine's memory.
+            from swarmcomm.bounds import check_memory
+
+            check_memory(self.batch * 2 * need * 4, f"the neighbour graph ({need:,} links "
+                         f"in a trial of {self.n_agents:,} agents)", "N",
+                         "lower N or the model's range (d_met, d_vis, d_top)")
             self.indices = np.zeros((self.batch, 2 * need), np.int32)
 
     def kept(self, name: str, shape: tuple[int, ...], dtype: type, fill: float) -> np.ndarray:

@@ -16,6 +16,9 @@ if TYPE_CHECKING:
 #: Largest coordinate or radius accepted, px: far beyond any arena or tracking frame, and small
 #: enough that squared distances stay finite in the kernels.
 MAX_COORDINATE = 1e9
+#: Largest heading magnitude, rad: far beyond any unwrapped track, while a float64 there still
+#: resolves 1e-10 rad (at 1e308 rad the spacing is 1e292: no direction is left).
+MAX_HEADING = 1e6
 
 
 def check_params(body_radius: float, d_met: float, n_top: int, d_vis: float, phi: float,
@@ -41,8 +44,10 @@ def check_params(body_radius: float, d_met: float, n_top: int, d_vis: float, phi
         if not ok:  # NaN fails every comparison
             raise ConfigError(f"{name} must be {what}, got {value}", field=name)
     least = 1 if strict else 0
-    if isinstance(n_top, bool) or int(n_top) != n_top or n_top < least:
-        raise ConfigError(f"n_top must be an integer >= {least}, got {n_top}", field="n_top")
+    # int64 at most: the kernels' type (beyond it numba cannot even compile the call).
+    if isinstance(n_top, bool) or int(n_top) != n_top or not least <= n_top < 2**63:
+        raise ConfigError(f"n_top must be an integer from {least} to 2**63 - 1, got {n_top}",
+                          field="n_top")
 
 
 def neighbor_graph(
@@ -106,6 +111,8 @@ def neighbor_graph(
         raise ConfigError("positions and headings must be finite", field="positions")
     if np.abs(pos).max(initial=0.0) > MAX_COORDINATE:
         raise ConfigError(f"positions must lie within +-{MAX_COORDINATE:g} px", field="positions")
+    if np.abs(head).max(initial=0.0) > MAX_HEADING:
+        raise ConfigError(f"headings must lie within +-{MAX_HEADING:g} rad", field="headings")
     occ = np.zeros((0, 3)) if obstacles is None else np.asarray(obstacles, np.float64).reshape(-1, 3)
     if not np.isfinite(occ).all() or np.abs(occ).max(initial=0.0) > MAX_COORDINATE \
             or (occ[:, 2] < 0).any():

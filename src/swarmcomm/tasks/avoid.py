@@ -42,10 +42,10 @@ PRED_SWEEPS = 50
 class AvoidParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    predator_speed: float = Field(1.5, gt=0, description="predator speed / agent speed (docs/model.md section 5.5)")
-    push: float = Field(2.0, ge=0, description="weight of the push away from each predator "
+    predator_speed: float = Field(1.5, gt=0, le=1e6, description="predator speed / agent speed (docs/model.md section 5.5)")
+    push: float = Field(2.0, ge=0, le=1e6, description="weight of the push away from each predator "
                         "within r_a (docs/model.md section 5.5: 2)")
-    predator_start: float = Field(150.0, gt=0, description="initial distance of the predators "
+    predator_start: float = Field(150.0, gt=0, le=1e6, description="initial distance of the predators "
                                   "beyond the start disk's edge, px (docs/model.md section 5.5)")
     n_pred: int = Field(1, ge=1, le=32, description="number of predators (docs/model.md "
                         "section 5.5: 1, the study's case)")
@@ -62,7 +62,7 @@ class AvoidParams(BaseModel):
     relay_period: int = Field(50, ge=1, le=10_000_000, description="iterations each relay "
                               "predator attacks before the next takes over (docs/model.md "
                               "section 5.5: 50)")
-    standoff: float | None = Field(None, gt=0, description="distance from the swarm's centroid "
+    standoff: float | None = Field(None, gt=0, le=1e6, description="distance from the swarm's centroid "
                                    "at which waiting relay predators hold, px; None means the "
                                    "start distance, start radius + predator_start "
                                    "(docs/model.md section 5.5)")

@@ -17,6 +17,9 @@ init(cfg, gens) -> TaskState
 
 Optional (defaults do nothing)
 ------------------------------
+check(cfg)
+    Refuse, with a :class:`ConfigError` naming the factor, a configuration ``init`` cannot
+    build (entities that do not fit the arena), before any trial allocates anything.
 bodies(ts) -> (pos [B, E, 2], head [B, E]) or None
     Perceivable bodies that are not swarm members (the leader): nodes of the graph after the
     agents, occluders for the visual model.
@@ -65,7 +68,7 @@ from swarmcomm.world import place_disks, place_in_disk
 
 __all__ = ["Task", "TaskState", "NoParams", "TASKS", "COMBINE", "TaskRegistry", "register",
            "get_task", "names", "known_tasks", "metric_catalog", "task_metrics", "check_primary",
-           "describe_metric", "start_swarm"]
+           "describe_metric", "start_swarm", "check_disks_fit", "PLACEMENT_COVER"]
 
 
 class NoParams(BaseModel):
@@ -107,6 +110,13 @@ class Task:
 
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         raise NotImplementedError
+
+    def check(self, cfg: TrialConfig) -> None:
+        """Refuse a configuration ``init`` cannot build, with a :class:`ConfigError` naming
+        the factor, before anything is allocated: task entities that do not fit the arena,
+        more start groups than agents ... (:func:`swarmcomm.configure.make_config` calls it).
+        Default: nothing to check."""
+        return None
 
     def bodies(self, ts: TaskState) -> tuple[np.ndarray, np.ndarray] | None:
         return None
@@ -336,6 +346,31 @@ def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | N
     if mask is not None and not boolean:  # a weight per agent: f * mask, as numpy would
         out *= mask[..., None]
     return out
+
+
+#: Largest share of the arena that randomly placed, non-overlapping disks may cover: random
+#: sequential placement jams near 55 %; below this it succeeds in a few rounds.
+PLACEMENT_COVER = 0.3
+
+
+def check_disks_fit(n: int, radius: float, width: float, height: float, what: str,
+                    field: str) -> None:
+    """:class:`ConfigError` naming ``field`` unless ``n`` disks of ``radius`` px (exclusion
+    zones: centres at least ``2 * radius`` apart) fit at random in a ``width`` x ``height``
+    px region, covering at most :data:`PLACEMENT_COVER` of it; refused at once, instead of
+    after the placement's rounds over arrays of ``n`` candidates. ``what`` names the disks
+    in the message ("N_t=20 targets at least detect_radius=10 px apart")."""
+    if n <= 0:
+        return
+    area = max(width, 0.0) * max(height, 0.0)
+    if area <= 0 or 2 * radius > min(width, height):
+        raise ConfigError(f"{what} do not fit in the arena ({width:.4g} x {height:.4g} px "
+                          "where they go)", field=field)
+    cover = n * math.pi * radius ** 2
+    if cover > PLACEMENT_COVER * area:
+        raise ConfigError(f"{what} cannot be placed at random: they would cover "
+                          f"{cover / area:.1%} of the {width:.4g} x {height:.4g} px where they "
+                          f"go (at most {PLACEMENT_COVER:.0%})", field=field)
 
 
 def inform_fraction(gen: np.random.Generator, n: int, fraction: float) -> np.ndarray:

@@ -166,6 +166,15 @@ class Composite(Task):
             out.append(sub)
         return out
 
+    def check(self, cfg: TrialConfig) -> None:
+        """Each component's configuration must hold and fit (:meth:`Task.check`)."""
+        for task, sub in zip(self.tasks, self.configs(cfg), strict=True):
+            try:
+                task.check(sub)
+            except ConfigError as err:
+                raise ConfigError(f"component {task.name} of {self.name}: {err}",
+                                  field=err.field) from None
+
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         parts = [t.init(c, gens) for t, c in zip(self.tasks, self.configs(cfg), strict=True)]
         b = len(gens)

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from swarmcomm.config import TrialConfig
+from swarmcomm.config import MAX_PACKING, TrialConfig
+from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import Marker
 from swarmcomm.tasks.base import (
     Task,
@@ -25,10 +26,10 @@ from swarmcomm.tasks.base import (
 class DisperseParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    N_o: int = Field(6, ge=0, description="number of obstacles (docs/model.md section 7: middle of {3, 6, 9})")
-    s: float = Field(0.9, ge=0, description="radial push as a fraction of the swarming force "
+    N_o: int = Field(6, ge=0, le=10_000, description="number of obstacles, as many as cover at most 30% of the arena (docs/model.md section 7: middle of {3, 6, 9})")
+    s: float = Field(0.9, ge=0, le=1e6, description="radial push as a fraction of the swarming force "
                      "(docs/model.md section 7: middle of {45, 90, 135} %)")
-    pack_spacing: float = Field(8.0, gt=0, description="start disk area per agent is "
+    pack_spacing: float = Field(8.0, gt=0, le=1e6, description="start disk area per agent is "
                                 "pack_spacing**2, px: packed, below every r_r level")
 
 
@@ -50,10 +51,29 @@ class Disperse(Task):
     description = "disperse from a packed start under a radial push"
     sheet_steps = 200
 
+    @staticmethod
+    def _radius(cfg: TrialConfig) -> float:
+        """The packed start disk's radius, px."""
+        return max(cfg.params.pack_spacing * np.sqrt(cfg.swarm.N / np.pi),
+                   2 * cfg.swarm.body_radius)
+
+    def check(self, cfg: TrialConfig) -> None:
+        p, a, s = cfg.params, cfg.arena, cfg.swarm
+        radius = self._radius(cfg)
+        if 2 * radius > min(a.width, a.height):
+            raise ConfigError(f"pack_spacing={p.pack_spacing:g} px: the packed start disk of "
+                              f"N={s.N} agents needs a diameter of {2 * radius:.4g} px, more "
+                              "than the arena's shorter side", field="pack_spacing")
+        packing = s.N * s.body_radius ** 2 / radius ** 2  # bodies' share of the disk
+        if packing > MAX_PACKING:
+            raise ConfigError(f"pack_spacing={p.pack_spacing:g} px: N={s.N} bodies of radius "
+                              f"{s.body_radius:g} px would cover {packing:.0%} of the packed "
+                              f"start disk (at most {MAX_PACKING:.0%})", field="pack_spacing")
+
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         p, a = cfg.params, cfg.arena
         c = (a.width / 2, a.height / 2)
-        radius = max(p.pack_spacing * np.sqrt(cfg.swarm.N / np.pi), 2 * cfg.swarm.body_radius)
+        radius = self._radius(cfg)
         start = np.array([[c[0], c[1], radius]])
         obstacles, pos, head = [], [], []
         for g in gens:

@@ -23,10 +23,10 @@ from swarmcomm.world import place_disks
 class FollowParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    omega: float = Field(0.5, ge=0, description="weight of the pull toward the leader")
-    wander_sigma: float = Field(0.1, ge=0, description="SD of the leader's heading change per "
+    omega: float = Field(0.5, ge=0, le=1e6, description="weight of the pull toward the leader")
+    wander_sigma: float = Field(0.1, ge=0, le=1e3, description="SD of the leader's heading change per "
                                 "iteration, rad (smooth random wander)")
-    leader_speed: float = Field(1.0, gt=0, description="leader speed / agent speed (docs/model.md section 5.6: "
+    leader_speed: float = Field(1.0, gt=0, le=1e6, description="leader speed / agent speed (docs/model.md section 5.6: "
                                 "the same speed)")
 
 

@@ -10,6 +10,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from swarmcomm.config import TrialConfig
+from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import GOAL, INFORMED, Disk, Marker, Ring, Tint
 from swarmcomm.metrics.base import Metric
 from swarmcomm.metrics.task import (
@@ -40,9 +41,9 @@ from swarmcomm.world import far_point
 class GoalParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    N_o: int = Field(6, ge=0, description="number of obstacles (docs/model.md section 7: middle of {3, 6, 9})")
-    omega: float = Field(0.5, ge=0, description="weight of the pull toward the goal (docs/model.md section 5.2)")
-    goal_radius: float = Field(50.0, gt=0, description="radius of the goal area, px (docs/model.md section 5.2)")
+    N_o: int = Field(6, ge=0, le=10_000, description="number of obstacles, as many as cover at most 30% of the arena (docs/model.md section 7: middle of {3, 6, 9})")
+    omega: float = Field(0.5, ge=0, le=1e6, description="weight of the pull toward the goal (docs/model.md section 5.2)")
+    goal_radius: float = Field(50.0, gt=0, le=1e6, description="radius of the goal area, px (docs/model.md section 5.2)")
     goal_distance: float = Field(0.5, gt=0, le=1.0, description="minimum start-goal distance as "
                                  "a fraction of the arena's shorter side ('far from the start')")
 
@@ -124,6 +125,16 @@ class Goal(Task):
     primary = "PR"
     description = "search for a goal; information spreads along links"
     sheet_steps = 300
+
+    def check(self, cfg: TrialConfig) -> None:
+        # The start disk's centre is drawn at least `edge` from every wall (init).
+        a = cfg.arena
+        edge = cfg.start_radius + cfg.wall_margin + cfg.swarm.body_radius
+        if 2 * edge > min(a.width, a.height):
+            raise ConfigError(f"the start disk (radius {cfg.start_radius:.4g} px) kept "
+                              f"wall_margin={cfg.wall_margin:g} px from the walls does not fit "
+                              f"in the arena ({a.width:g} x {a.height:g} px)",
+                              field="wall_margin")
 
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         p, a = cfg.params, cfg.arena

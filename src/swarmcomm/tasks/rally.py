@@ -10,6 +10,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from swarmcomm.config import TrialConfig
+from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import RALLY
 from swarmcomm.metrics.task import (
     DINF,
@@ -23,6 +24,7 @@ from swarmcomm.metrics.task import (
 from swarmcomm.tasks.base import (
     Task,
     TaskState,
+    check_disks_fit,
     inform_fraction,
     pull,
     random_headings,
@@ -38,9 +40,9 @@ class RallyParams(BaseModel):
 
     p_i: float = Field(0.16, gt=0, le=1, description="fraction of informed agents (docs/model.md section 7: "
                        "middle of {8, 16, 24} %)")
-    g: int = Field(1, ge=1, description="number of start groups (docs/model.md section 7: {1, 2, 4})")
-    omega: float = Field(0.5, ge=0, description="weight of the pull toward the rally point")
-    reach_radius: float = Field(50.0, gt=0, description="PR counts agents this close to the "
+    g: int = Field(1, ge=1, le=100_000, description="number of start groups, at most N and as many as fit the arena (docs/model.md section 7: {1, 2, 4})")
+    omega: float = Field(0.5, ge=0, le=1e6, description="weight of the pull toward the rally point")
+    reach_radius: float = Field(50.0, gt=0, le=1e6, description="PR counts agents this close to the "
                                 "rally point, px (docs/model.md section 5.3)")
     rally_distance: float = Field(0.35, gt=0, le=1.0, description="minimum distance of the rally "
                                   "point from the groups' centre, fraction of the shorter side")
@@ -67,6 +69,26 @@ class Rally(Task):
     primary = "PR"
     description = "rally at a point known to a few"
     sheet_steps = 300
+
+    def check(self, cfg: TrialConfig) -> None:
+        p, a, n = cfg.params, cfg.arena, cfg.swarm.N
+        if p.g > n:  # a start group holds at least one agent
+            raise ConfigError(f"g={p.g} start groups need at least as many agents (N={n})",
+                              field="g")
+        # The largest group's disk (init), kept r_a from the others and wall_margin from the
+        # walls (place_disks): exclusion disks of rmax + r_a / 2 around centres that lie in
+        # the arena less rmax + wall_margin on every side.
+        spacing = cfg.start_radius / math.sqrt(n / math.pi)
+        rmax = max(spacing * math.sqrt(-(-n // p.g) / math.pi), 2 * cfg.swarm.body_radius)
+        grow = rmax + cfg.zones.r_a / 2
+        lo = rmax + cfg.wall_margin
+        check_disks_fit(p.g, grow, a.width - 2 * lo + 2 * grow, a.height - 2 * lo + 2 * grow,
+                        f"g={p.g} start groups of radius {rmax:.4g} px, r_a={cfg.zones.r_a:g} "
+                        "px apart", "g")
+        if not 2 * p.reach_radius < min(a.width, a.height):  # the rally point's margin
+            raise ConfigError(f"reach_radius={p.reach_radius:g} px must be below half the "
+                              f"arena's shorter side ({min(a.width, a.height) / 2:g} px)",
+                              field="reach_radius")
 
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         p, a, n = cfg.params, cfg.arena, cfg.swarm.N

@@ -15,6 +15,7 @@ from swarmcomm.metrics.task import discover, percent_found
 from swarmcomm.tasks.base import (
     Task,
     TaskState,
+    check_disks_fit,
     obstacles_for,
     random_headings,
     register,
@@ -27,9 +28,9 @@ from swarmcomm.world import place_disks
 class TargetsParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    N_o: int = Field(6, ge=0, description="number of obstacles (docs/model.md section 7: middle of {3, 6, 9})")
-    N_t: int = Field(20, ge=1, description="number of targets (docs/model.md section 7: middle of {10, 20, 30})")
-    detect_radius: float = Field(10.0, gt=0, description="discovery distance, px (docs/model.md section 5.1)")
+    N_o: int = Field(6, ge=0, le=10_000, description="number of obstacles, as many as cover at most 30% of the arena (docs/model.md section 7: middle of {3, 6, 9})")
+    N_t: int = Field(20, ge=1, le=10_000, description="number of targets, as many as fit the arena detect_radius apart (docs/model.md section 7: middle of {10, 20, 30})")
+    detect_radius: float = Field(10.0, gt=0, le=1e6, description="discovery distance, px (docs/model.md section 5.1)")
 
 
 @dataclass(kw_only=True)
@@ -52,6 +53,13 @@ class Targets(Task):
     primary = "PF"
     sheet_steps = 300
     description = "search for multiple targets among obstacles"
+
+    def check(self, cfg: TrialConfig) -> None:
+        # Targets are kept detect_radius apart and a body radius from the walls (init).
+        p, a, br = cfg.params, cfg.arena, cfg.swarm.body_radius
+        check_disks_fit(p.N_t, p.detect_radius / 2, a.width - 2 * br, a.height - 2 * br,
+                        f"N_t={p.N_t} targets at least detect_radius={p.detect_radius:g} px "
+                        "apart", "N_t")
 
     def init(self, cfg: TrialConfig, gens: list[np.random.Generator]) -> TaskState:
         p = cfg.params
