@@ -227,7 +227,8 @@ def test_help_and_version_exit_0(tmp_path, argv):
 OUTPUT_KINDS = ["input", "input-wal", "input-link", "input-hardlink", "series-folder",
                 "link-to-file", "dangling-link", "link-to-fifo", "link-to-null", "fifo",
                 "/dev/null", "folder", "missing-folder", "file-as-folder", "/proc", "/sys",
-                "empty", "existing-file", "new-file", "-", " "]
+                "empty", "existing-file", "new-file", "-", " ", "link-to-stdout", "/dev/stdout",
+                "/proc/self/fd/1"]
 OUTPUT_COMMANDS = {
     "export": (["export", "{db}", "--format", "csv", "--out"], ".csv"),
     "export-parquet": (["export", "{db}", "--format", "parquet", "--out"], ".parquet"),
@@ -265,6 +266,9 @@ def _output_path(kind: str, folder: Path, suffix: str, db: Path) -> str:
     if kind == "link-to-fifo":
         os.mkfifo(folder / "pipe")
         (folder / f"l{suffix}").symlink_to("pipe")
+        return str(folder / f"l{suffix}")
+    if kind == "link-to-stdout":
+        (folder / f"l{suffix}").symlink_to("/dev/stdout")
         return str(folder / f"l{suffix}")
     if kind == "link-to-null":
         (folder / f"l{suffix}").symlink_to("/dev/null")

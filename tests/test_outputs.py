@@ -239,3 +239,30 @@ def test_remove_stale_touches_only_temporaries(tmp_path):
     gone.write_text("stale")
     assert remove_stale(tmp_path) == [gone]
     assert all(p.exists() for p in keep)
+
+
+@pytest.mark.parametrize("path", ["/dev/stdout", "/dev/fd/1", "/proc/self/fd/1", "link"])
+def test_a_link_to_a_stream_never_replaces_the_file_behind_it(folder, path):
+    """``/dev/stdout`` of a command whose output goes to a file resolves to that file: written
+    through, the atomic rename would replace it (and everything printed before)."""
+    log = folder / "log.txt"
+    (folder / "link").symlink_to("/dev/stdout")
+    target = str(folder / "link") if path == "link" else path
+    with open(log, "w") as out:
+        out.write("printed before\n")
+        out.flush()
+        r = subprocess.run([sys.executable, "-m", "swarmcomm", "export", str(folder / "X.sqlite"),
+                            "--format", "csv", "--out", target], stdout=out,
+                           stderr=subprocess.PIPE, text=True, timeout=120)
+    assert r.returncode == 2 and "a process's open file" in r.stderr, r.stderr
+    assert log.read_text() == "printed before\n"
+    assert (folder / "link").is_symlink()
+
+
+def test_the_file_that_is_the_command_s_own_output_is_refused(folder):
+    log = folder / "out.csv"
+    with open(log, "w") as out:
+        r = subprocess.run([sys.executable, "-m", "swarmcomm", "export", str(folder / "X.sqlite"),
+                            "--out", str(log)], stdout=out, stderr=subprocess.PIPE, text=True,
+                           timeout=120)
+    assert r.returncode == 2 and "this command's standard output" in r.stderr, r.stderr

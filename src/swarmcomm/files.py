@@ -232,6 +232,43 @@ def _first_file(path: Path) -> Path:
     return path
 
 
+#: Where a link leads to a process's open files (``/dev/stdout`` -> ``/proc/self/fd/1``), not
+#: to a place a file is kept: renaming onto what they resolve to would replace whatever file
+#: the descriptor happens to be (a shell's redirection target, a log).
+_STREAM_LINKS = ("/proc/", "/dev/fd/", "/dev/stdin", "/dev/stdout", "/dev/stderr")
+
+
+def _link_chain(text: str) -> list[str]:
+    """The targets of the links ``text`` goes through, last component first to last."""
+    chain, p = [], text
+    for _ in range(40):  # the kernel's own bound on a chain of links
+        try:
+            target = os.readlink(p)
+        except OSError:
+            break
+        p = os.path.join(os.path.dirname(p), target)
+        chain.append(os.path.normpath(p))
+    return chain
+
+
+def _not_a_stream(text: str, real: Path, st: os.stat_result | None, field: str) -> None:
+    """Refuse a path that is, or leads through a link to, a process's standard stream or file
+    descriptor: written through, it would replace the file that stream writes to."""
+    paths = [os.path.normpath(os.path.abspath(text)), *_link_chain(text), str(real)]
+    if any(p.startswith(_STREAM_LINKS) or p in _STREAM_LINKS for p in paths):
+        raise _refuse(field, text, "it leads to a process's open file (/proc, /dev/fd or "
+                      "/dev/stdout), not to a file of its own")
+    if st is None:
+        return
+    for fd, name in ((0, "standard input"), (1, "standard output"), (2, "standard error")):
+        try:
+            other = os.fstat(fd)
+        except OSError:
+            continue
+        if (other.st_dev, other.st_ino) == (st.st_dev, st.st_ino):
+            raise _refuse(field, text, f"it is this command's {name}")
+
+
 def _stat(text: str, real: Path) -> os.stat_result:
     try:
         return os.stat(text)
@@ -296,6 +333,7 @@ def check_output_path(path: PathLike, field: str = "out", inputs: Iterable[PathL
         hint = ": name a file inside it" if stat.S_ISDIR(st.st_mode) else \
             ": swarmcomm replaces only regular files"
         raise _refuse(field, text, f"it is {what}{hint}")
+    _not_a_stream(text, real, st, field)
     if st is not None and _is_sqlite(real):
         raise _refuse(field, text, "it is an SQLite database (swarmcomm never writes over a "
                       "database)")
