@@ -4,7 +4,9 @@ and the self-contained file works with the network off."""
 
 from __future__ import annotations
 
+import contextlib
 import io
+import json
 
 import numpy as np
 
@@ -16,6 +18,11 @@ from swarmcomm.view.record import record_trial
 
 from .conftest import open_viewer
 
+try:
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+except ImportError:  # the browser tests are skipped then (conftest)
+    PlaywrightTimeout = Exception
+
 READY = "window.viewer && viewer.trial && viewer.state.draws > 0"
 
 
@@ -24,12 +31,20 @@ def ready(page, url):
     page.wait_for_function(READY, timeout=60_000)
 
 
-def click_agent(page, i: int) -> None:
+def click_agent(page, i: int, expected: list[int]) -> None:
+    """Click agent ``i`` and wait until the page shows ``expected`` as its N_i (or 30 s: the
+    caller's assertions then show what it shows). ``selected`` is set by the click and the
+    highlight by the next draw, so waiting on ``selected`` alone may read the empty highlight
+    from before the click (a race seen under load)."""
     x, y = page.evaluate(f"viewer.toClient(viewer.trial.x(viewer.state.frame, {i}), "
                          f"viewer.trial.y(viewer.state.frame, {i}))")
     page.mouse.click(x, y)
     page.wait_for_function(f"viewer.state.selected === {i} && viewer.state.highlighted !== "
                            "null && viewer.state.draws > 0", timeout=30_000)
+    want = json.dumps(json.dumps(list(map(int, expected)), separators=(",", ":")))
+    with contextlib.suppress(PlaywrightTimeout):
+        page.wait_for_function(f"JSON.stringify(viewer.state.highlighted) === {want}",
+                               timeout=30_000)
 
 
 def page_state(page) -> dict:
@@ -112,7 +127,7 @@ def test_clicked_agent_shows_its_neighbour_set(live_server, browser):
         # an agent with both neighbours and occluded lines of sight, so neither check is empty
         i = next(i for i in range(rec.n) if graph_row(rec, k, i, "visual")
                  and page_occluded(rec, k, i))
-        click_agent(page, i)
+        click_agent(page, i, graph_row(rec, k, i, "visual"))
         st = page_state(page)
         assert st["frame"] == k and st["selected"] == i and st["focus"] == "visual"
         assert st["highlighted"] == graph_row(rec, k, i, "visual")
@@ -195,9 +210,12 @@ def test_self_contained_file_works_offline(browser, tmp_path):
         page.click("#play")
         page.wait_for_function("viewer.state.frame >= 5", timeout=30_000)
         page.click("#play")
+        # paused before the frame is read: a frame drawn between the click and the read would
+        # move the agents away from where the click aims (a race seen under load)
+        page.wait_for_function("!viewer.state.playing", timeout=30_000)
         k = page.evaluate("viewer.state.frame")
         i = next(i for i in range(rec.n) if graph_row(rec, k, i, "visual"))
-        click_agent(page, i)
+        click_agent(page, i, graph_row(rec, k, i, "visual"))
         st = page_state(page)
         assert st["highlighted"] == graph_row(rec, k, i, "visual")  # the leader is node 40
         assert st["occluded"] == page_occluded(rec, k, i)
