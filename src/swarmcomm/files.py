@@ -288,6 +288,23 @@ def _text(path: PathLike, field: str) -> str:
     return text
 
 
+def _resolve(path: PathLike, field: str) -> tuple[str, Path, os.stat_result | None]:
+    """``path`` as given (checked by :func:`_text`), its real path (where a rename would go)
+    and what it names, followed through its links (``/dev/stdout`` is a pipe or a terminal,
+    whatever its link's text says); None when nothing is there."""
+    text = _text(path, field)
+    real = Path(os.path.realpath(text))
+    try:
+        return text, real, _stat(text, real)
+    except FileNotFoundError:
+        return text, real, None
+    except NotADirectoryError:
+        raise _refuse(field, text, f"{_first_file(real.parent)} is a file, not a folder") \
+            from None
+    except OSError as err:
+        raise _refuse(field, text, err.strerror or str(err)) from None
+
+
 def check_output_path(path: PathLike, field: str = "out", inputs: Iterable[PathLike] = (),
                       *, database: PathLike | None = None) -> Path:
     """Check that ``path`` may be written as a file, before any work; the real path to write.
@@ -315,19 +332,7 @@ def check_output_path(path: PathLike, field: str = "out", inputs: Iterable[PathL
     ConfigError
         One message naming the path and the reason; nothing is written.
     """
-    text = _text(path, field)
-    real = Path(os.path.realpath(text))
-    try:
-        # What the path names, followed through its links (``/dev/stdout`` is a pipe or a
-        # terminal, whatever its link's text says), then the place the rename would go.
-        st = _stat(text, real)
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise _refuse(field, text, f"{_first_file(real.parent)} is a file, not a folder") \
-            from None
-    except OSError as err:
-        raise _refuse(field, text, err.strerror or str(err)) from None
+    text, real, st = _resolve(path, field)
     if st is not None and not stat.S_ISREG(st.st_mode):
         what = _kind(st.st_mode)
         hint = ": name a file inside it" if stat.S_ISDIR(st.st_mode) else \
@@ -353,19 +358,7 @@ def check_output_folder(path: PathLike, field: str = "out",
     ConfigError
         As :func:`check_output_path`.
     """
-    text = _text(path, field)
-    real = Path(os.path.realpath(text))
-    try:
-        # What the path names, followed through its links (``/dev/stdout`` is a pipe or a
-        # terminal, whatever its link's text says), then the place the rename would go.
-        st = _stat(text, real)
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise _refuse(field, text, f"{_first_file(real.parent)} is a file, not a folder") \
-            from None
-    except OSError as err:
-        raise _refuse(field, text, err.strerror or str(err)) from None
+    text, real, st = _resolve(path, field)
     if st is not None and not stat.S_ISDIR(st.st_mode):
         what = "a file" if stat.S_ISREG(st.st_mode) else _kind(st.st_mode)
         raise _refuse(field, text, f"it is {what}, not a folder")
@@ -386,19 +379,7 @@ def check_database_path(path: PathLike, field: str = "db") -> Path:
     ConfigError
         As :func:`check_output_path`.
     """
-    text = _text(path, field)
-    real = Path(os.path.realpath(text))
-    try:
-        # What the path names, followed through its links (``/dev/stdout`` is a pipe or a
-        # terminal, whatever its link's text says), then the place the rename would go.
-        st = _stat(text, real)
-    except FileNotFoundError:
-        st = None
-    except NotADirectoryError:
-        raise _refuse(field, text, f"{_first_file(real.parent)} is a file, not a folder") \
-            from None
-    except OSError as err:
-        raise _refuse(field, text, err.strerror or str(err)) from None
+    text, real, st = _resolve(path, field)
     if st is not None and not stat.S_ISREG(st.st_mode):
         raise _refuse(field, text, f"it is {_kind(st.st_mode)}, not a database file")
     _folder_of(real, text, field)

@@ -274,34 +274,30 @@ PLUGIN_PATH_HELP = ("a folder to import plugins from (repeatable): --plugin modu
                     "only when named: --plugin-path .)")
 
 
+def _option_values(argv: Sequence[str], option: str) -> list[str]:
+    """Every value of ``option VALUE`` / ``option=VALUE`` in a command line."""
+    out: list[str] = []
+    it = iter(argv)
+    for arg in it:
+        if arg == option:
+            value = next(it, None)
+            if value is not None:
+                out.append(value)
+        elif arg.startswith(option + "="):
+            out.append(arg.split("=", 1)[1])
+    return out
+
+
 def plugin_args(argv: Sequence[str]) -> list[str]:
     """The modules named by ``--plugin MODULE`` / ``--plugin=MODULE`` in a command line.
 
     The command loads them before it builds its parser, so that a plugin task's factors are
     options like any other.
     """
-    out: list[str] = []
-    it = iter(argv)
-    for arg in it:
-        if arg == "--plugin":
-            value = next(it, None)
-            if value is not None:
-                out.append(value)
-        elif arg.startswith("--plugin="):
-            out.append(arg.split("=", 1)[1])
-    return out
+    return _option_values(argv, "--plugin")
 
 
 def plugin_path_args(argv: Sequence[str]) -> list[str]:
     """The folders named by ``--plugin-path DIR`` / ``--plugin-path=DIR`` in a command line
     (read before the parser is built, like :func:`plugin_args`)."""
-    out: list[str] = []
-    it = iter(argv)
-    for arg in it:
-        if arg == "--plugin-path":
-            value = next(it, None)
-            if value is not None:
-                out.append(value)
-        elif arg.startswith("--plugin-path="):
-            out.append(arg.split("=", 1)[1])
-    return out
+    return _option_values(argv, "--plugin-path")
