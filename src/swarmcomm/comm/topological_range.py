@@ -7,7 +7,7 @@ node out of range, so the in-range members of the n_top nearest are the n_top ne
 """
 
 from swarmcomm.comm.base import CommModel, CommParams, Graph, Scene, register
-from swarmcomm.kernels.neighbors import topological_batch
+from swarmcomm.comm.topological import fill_topological
 from swarmcomm.kernels.select import keep_within
 
 
@@ -22,5 +22,5 @@ class TopologicalRange(CommModel):
     params = ("n_top", "d_top")
 
     def compute(self, scene: Scene, params: CommParams, graph: Graph) -> None:
-        graph.fill(topological_batch, scene.pos, scene.n_agents, params.n_top)
+        fill_topological(scene, params.n_top, graph)
         keep_within(graph.indptr, graph.indices, graph.nnz, scene.pos, float(top_range(params)))
