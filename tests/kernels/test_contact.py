@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmcomm.config import ConfigError
-from swarmcomm.kernels.contact import resolve_batch, resolve_trial
+from swarmcomm.kernels.contact import contact_params, resolve_batch, resolve_trial
 from swarmcomm.world import place_disks
 from tests.reference.contact_ref import deepest_overlap, resolve_ref
 
@@ -109,6 +109,26 @@ def test_batch_records_running_maximum_and_cap():
     resolve_batch(pos, np.zeros((2, 0, 3)), 40.0, 40.0, 2.0, 1, TOL, deepest)
     assert deepest[0] > TOL  # the cap of one sweep leaves overlaps, and OVL shows them
     assert deepest[1] == 7.0
+
+
+def test_params_bundle_fixes_types_and_batch_equals_trials():
+    """The typed bundle takes ints or floats alike (one compiled kernel), and a batch resolves
+    each trial as resolve_trial does."""
+    prm = contact_params(100, 100, 3, 40.0, 0)
+    assert [type(v) for v in prm] == [float, float, float, int, float]
+    assert prm._fields == ("width", "height", "body_r", "max_sweeps", "tol")
+    rng = np.random.default_rng(7)
+    pos = rng.uniform(20, 60, (3, 50, 2))
+    solids = np.zeros((3, 1, 3))
+    solids[:, 0] = [40.0, 40.0, 6.0]
+    solids[2, 0, 2] = 0.0  # absent in the last trial
+    want = pos.copy()
+    lefts = [resolve_trial(want[b], solids[b], 100.0, 100.0, R, 400, TOL) for b in range(3)]
+    got = pos.copy()
+    deepest = np.zeros(3)
+    resolve_batch(got, solids, 100, 100, 3, 400, TOL, deepest)  # ints where floats belong
+    assert np.array_equal(got, want)
+    assert deepest.tolist() == lefts
 
 
 @st.composite

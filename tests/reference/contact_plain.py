@@ -3,6 +3,10 @@
 
 Every sweep's candidate pairs come from a fresh cell grid, and every agent is tested against
 every solid disk in every sweep.
+
+The kernel's constants (SKIN, SLACK) are read at every call and passed in, not compiled in as
+globals: numba's cache keys a compiled function on its own file only, so a constant changed in
+``swarmcomm.kernels.contact`` would otherwise leave a stale oracle in this file's cache.
 """
 
 import math
@@ -10,9 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
+from swarmcomm.kernels import contact
 from swarmcomm.kernels.contact import (
-    SKIN,
-    SLACK,
     _moved_beyond,
     _pair_overlap,
     _solid_overlap,
@@ -63,8 +66,8 @@ def _candidates(pos, d_min, skin, pi_, pj_):
     return count
 
 
-@njit(cache=True)
-def resolve_trial_plain(pos, solids, width, height, body_r, max_sweeps, tol):
+def resolve_trial_plain(pos: np.ndarray, solids: np.ndarray, width: float, height: float,
+                        body_r: float, max_sweeps: int, tol: float) -> float:
     """Remove the overlaps of one trial, in place.
 
     Parameters
@@ -85,12 +88,18 @@ def resolve_trial_plain(pos, solids, width, height, body_r, max_sweeps, tol):
     float
         The deepest overlap left (px): at most ``tol`` unless the cap was reached.
     """
+    return _resolve_plain(pos, solids, float(width), float(height), float(body_r),
+                          int(max_sweeps), float(tol), contact.SKIN * body_r,
+                          contact.SLACK * body_r)
+
+
+@njit(cache=True)
+def _resolve_plain(pos, solids, width, height, body_r, max_sweeps, tol, skin, slack):
+    """:func:`resolve_trial_plain` with the kernel's skin and slack (px) passed in."""
     n = pos.shape[0]
     if n == 0:
         return 0.0
     d_min = 2.0 * body_r
-    skin = SKIN * body_r
-    slack = SLACK * body_r
     lo_x = body_r
     hi_x = width - body_r
     lo_y = body_r

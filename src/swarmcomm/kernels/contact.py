@@ -27,23 +27,37 @@ of step 1 is not rebuilt from a grid each time. A wider *superset* (pairs closer
 filtered by the exact test whenever step 1 asks for a new list; it holds every pair the exact
 list can need while no agent has moved more than ``(WIDE - SKIN) body_r / 2`` since it was
 built, else it is rebuilt. It is kept from one iteration's contact step to the next
-(:class:`ContactCache`), since agents move a few pixels per iteration. Likewise each agent keeps the solid disks within ``reach +``
-:data:`WIDE` ``body_r`` of it when the call starts, and tests only those while it stays within
-``WIDE body_r / 2`` of that place (all of them otherwise): a skipped disk provably cannot
-overlap it. The sweeps then visit the same pairs and disks in the same order with the same
-arithmetic.
+(:class:`ContactCache`), since agents move a few pixels per iteration. Likewise each agent
+keeps the solid disks within ``reach +`` :data:`WIDE` ``body_r`` of it when the call starts,
+and tests only those while it stays within ``WIDE body_r / 2`` of that place (all of them
+otherwise): a skipped disk provably cannot overlap it. The sweeps then visit the same pairs and
+disks in the same order with the same arithmetic. The scalar parameters travel as one
+:class:`ContactParams`, built once per batch.
+
+Measured alternatives (issue 23, packed metric clusters at N = 200, about 35 sweeps and 5,100
+pair projections per call): other pair orders (by x, alternating, by depth, outward from each
+cluster's centre, or coloured into matchings so that a sweep's projections overlap in the
+processor) need as many sweeps, and the colouring costs what its faster sweeps save;
+over-relaxing each projection by 1.15 to 1.9 saves 10 to 40 % of the sweeps but pushes some
+agents 5 to 9 px in one step (2.5 px at most without it) and spreads the cluster; projecting
+onto the minimal-displacement solution with accumulated (clamped) pushes, and Jacobi sweeps,
+need more sweeps; skipping pairs neither of whose agents moved since the previous sweep (exact)
+skips too few to pay for the test; a skin of 1.0 saves a third of the list rebuilds, about 4 %
+of the time.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from swarmcomm.kernels.neighbors import _grid
 
-__all__ = ["resolve_batch", "resolve_trial", "ContactCache", "pair_direction", "SKIN", "SLACK"]
+__all__ = ["resolve_batch", "resolve_trial", "ContactCache", "ContactParams", "contact_params",
+           "pair_direction", "SKIN", "SLACK"]
 
 #: Extra candidate distance, as a fraction of the body radius: pairs that come into contact
 #: during a sweep (because a neighbour pushed them) are resolved in the same sweep.
@@ -59,6 +73,30 @@ SLACK = 0.05
 #: Skin of the superset pair list and of the per-agent solid lists, as a fraction of the body
 #: radius (the fast path's only parameter; results do not depend on it).
 WIDE = 4.0
+
+
+class ContactParams(NamedTuple):
+    """The contact step's parameters (docs/model.md section 2), built once per batch.
+
+    ``width``, ``height`` (the arena), ``body_r`` (the body radius) and ``tol`` (the overlap
+    depth accepted as contact) in px; ``max_sweeps`` caps the sweeps of one call. Build it with
+    :func:`contact_params`, which fixes every field's type (a float given as an int would
+    otherwise compile a second kernel).
+    """
+
+    width: float
+    height: float
+    body_r: float
+    max_sweeps: int
+    tol: float
+
+
+def contact_params(width: float, height: float, body_r: float, max_sweeps: int,
+                   tol: float) -> ContactParams:
+    """The :class:`ContactParams` of these values (every field a float but ``max_sweeps``)."""
+    return ContactParams(float(width), float(height), float(body_r), int(max_sweeps),
+                         float(tol))
+
 
 _GOLDEN = 0.6180339887498949
 _SILVER = 0.4142135623730950
@@ -151,8 +189,8 @@ def _superset(pos, reach, sptr, sidx):
             for g in range(gy * nx + max(cx - 1, 0), gy * nx + min(cx + 1, nx - 1) + 1):
                 for s in range(start[g], start[g + 1]):
                     i = order[s]
-                    if i >= j:
-                        continue
+                    if i >= j:  # a cell lists its nodes in increasing index
+                        break
                     dx = xj - xs[s]
                     dy = yj - ys[s]
                     if dx * dx + dy * dy >= lim2:
@@ -252,28 +290,35 @@ def resolve_trial(pos, solids, width, height, body_r, max_sweeps, tol):
         The deepest overlap left (px): at most ``tol`` unless the cap was reached.
     """
     n = pos.shape[0]
+    prm = ContactParams(float(width), float(height), float(body_r), int(max_sweeps),
+                        float(tol))
     ref0 = np.empty((n, 2))
     sptr = np.empty(n + 1, np.int64)
     sidx = np.empty(16 * n, np.int64)
-    left, _, _ = _resolve(pos, solids, width, height, body_r, max_sweeps, tol, ref0, sptr, sidx,
-                          False)
+    left, _, _ = _resolve(pos, solids, prm, ref0, sptr, sidx, False)
     return left
 
 
 @njit(cache=True)
-def _resolve(pos, solids, width, height, body_r, max_sweeps, tol, ref0, sptr, sidx, valid):
+def _resolve(pos, solids, prm, ref0, sptr, sidx, valid):
     """:func:`resolve_trial` with the superset kept between calls.
 
-    ``ref0`` [N, 2], ``sptr`` [N + 1] and ``sidx`` [cap] hold the superset of an earlier call
-    (``valid``) and where the agents were when it was built; it is reused while no agent has
-    moved more than ``(WIDE - SKIN) body_r / 2`` from there, whatever happened in between, and
-    rebuilt into them otherwise. Returns (deepest overlap left, whether ``ref0``, ``sptr`` and
-    ``sidx`` now hold a valid superset, the superset size it needed: larger than ``cap`` when
-    it did not fit and was built in scratch space instead).
+    ``prm`` is a :class:`ContactParams`. ``ref0`` [N, 2], ``sptr`` [N + 1] and ``sidx`` [cap]
+    hold the superset of an earlier call (``valid``) and where the agents were when it was
+    built; it is reused while no agent has moved more than ``(WIDE - SKIN) body_r / 2`` from
+    there, whatever happened in between, and rebuilt into them otherwise. Returns (deepest
+    overlap left, whether ``ref0``, ``sptr`` and ``sidx`` now hold a valid superset, the
+    superset size it needed: larger than ``cap`` when it did not fit and was built in scratch
+    space instead).
     """
     n = pos.shape[0]
     if n == 0:
         return 0.0, False, 0
+    width = prm.width
+    height = prm.height
+    body_r = prm.body_r
+    max_sweeps = prm.max_sweeps
+    tol = prm.tol
     d_min = 2.0 * body_r
     skin = SKIN * body_r
     slack = SLACK * body_r
@@ -417,22 +462,25 @@ class ContactCache:
         self.valid = np.zeros(n_b, np.bool_)
         self.need = np.zeros(n_b, np.int64)
 
-    def grow(self) -> None:
-        """Make room for the largest superset of the last step (invalidating every trial's)."""
-        need = int(self.need.max())
+    def grow(self, need: int | None = None) -> None:
+        """Make room for the largest superset of the last step, ``need`` pairs (by default
+        ``need.max()``), invalidating every trial's superset when it grows."""
+        need = int(self.need.max()) if need is None else need
         if need > self.sidx.shape[1]:
             self.sidx = np.zeros((self.sidx.shape[0], 2 * need), np.int64)
             self.valid[:] = False
 
 
 @njit(cache=True)
-def _resolve_batch(pos, solids, width, height, body_r, max_sweeps, tol, deepest, ref0, sptr,
-                   sidx, valid, need):
+def _resolve_batch(pos, solids, prm, deepest, ref0, sptr, sidx, valid, need):
+    """:func:`_resolve` for every trial; -> the largest superset size needed."""
+    most = 0
     for b in range(pos.shape[0]):
-        left, valid[b], need[b] = _resolve(pos[b], solids[b], width, height, body_r,
-                                           max_sweeps, tol, ref0[b], sptr[b], sidx[b],
+        left, valid[b], need[b] = _resolve(pos[b], solids[b], prm, ref0[b], sptr[b], sidx[b],
                                            valid[b])
         deepest[b] = max(deepest[b], left)
+        most = max(most, need[b])
+    return most
 
 
 def resolve_batch(pos: np.ndarray, solids: np.ndarray, width: float, height: float,
@@ -440,12 +488,27 @@ def resolve_batch(pos: np.ndarray, solids: np.ndarray, width: float, height: flo
                   cache: ContactCache | None = None) -> None:
     """:func:`resolve_trial` for every trial of a batch.
 
-    pos [B, N, 2] (in place); solids [B, K, 3]; deepest [B] receives the running maximum of the
-    overlap left (the metric OVL, px). ``cache`` keeps each trial's superset for the next
-    call (a trial's results do not depend on it); none means a fresh one.
+    Parameters
+    ----------
+    pos : [B, N, 2] float64, px
+        Agent positions after the move (updated in place).
+    solids : [B, K, 3] float64
+        Each trial's disks that do not yield (x, y, radius; radius 0: absent), px.
+    width, height, body_r : float, px
+    max_sweeps : int
+        Cap on the sweeps of each trial.
+    tol : float, px
+        Overlap depth accepted as contact.
+    deepest : [B] float64, px
+        Receives the running maximum of the overlap left (the metric OVL).
+    cache : ContactCache, optional
+        Keeps each trial's superset for the next call (a trial's results do not depend on
+        it); none means a fresh one.
     """
     if cache is None:
         cache = ContactCache(pos.shape[0], pos.shape[1])
-    _resolve_batch(pos, solids, width, height, body_r, max_sweeps, tol, deepest, cache.ref0,
-                   cache.sptr, cache.sidx, cache.valid, cache.need)
-    cache.grow()
+    prm = contact_params(width, height, body_r, max_sweeps, tol)
+    most = _resolve_batch(pos, solids, prm, deepest, cache.ref0, cache.sptr, cache.sidx,
+                          cache.valid, cache.need)
+    if most > cache.sidx.shape[1]:
+        cache.grow(most)
