@@ -21,7 +21,7 @@ communicating, and is no longer a pursuit target. The strategies live in
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -29,9 +29,21 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from swarmcomm.config import TrialConfig
 from swarmcomm.glyphs import PREDATOR, Disk, Marker, Ring, Tint
+from swarmcomm.kernels.task_avoid import (
+    LINE,
+    STRATEGIES,
+    Arena,
+    Contacts,
+    Hunt,
+    avoid_aim,
+    avoid_observe,
+    predator_disks,
+    push_away,
+    steer_apart,
+)
 from swarmcomm.metrics.base import Metric
 from swarmcomm.tasks import predators as pr
-from swarmcomm.tasks.base import Task, TaskState, pull, register, start_swarm
+from swarmcomm.tasks.base import Task, TaskState, register, start_swarm
 
 #: Gap between bodies still counted as touching, as a fraction of the body radius.
 TOUCH = 0.05
@@ -81,7 +93,9 @@ class AvoidState(TaskState):
     within r_a of the predator now); caught [B, N] (touched a predator at least once); hold
     [B, N] int (consecutive iterations in contact); captured [B, N]; t_cap [B] int (iteration
     of the first capture, -1 before); lcc_sum, lcc_n [B] (the largest-component fraction summed
-    over, and the number of, iterations with a predator in the arena).
+    over, and the number of, iterations with a predator in the arena); disks [B, P, 3] and
+    force_out [B, N, 2]: the buffers ``occluders`` and ``force`` write to (allocated by their
+    first call).
     """
 
     pred: np.ndarray
@@ -111,6 +125,16 @@ class AvoidState(TaskState):
     lcc_now: np.ndarray
     width: float
     height: float
+    disks: np.ndarray | None = field(default=None, repr=False, compare=False)
+    force_out: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+
+def _buffer(buf: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+    """``buf`` if it is a writable C-contiguous float64 array of ``shape``, else a new one."""
+    if buf is None or buf.shape != shape or buf.dtype != np.float64 or \
+            not buf.flags.c_contiguous or not buf.flags.writeable:
+        return np.empty(shape)
+    return buf
 
 
 @register
@@ -185,60 +209,58 @@ class Avoid(Task):
             y <= ts.height + ts.body)
 
     def occluders(self, ts):
-        disk = np.zeros(ts.pred.shape[:2] + (3,))
-        disk[..., :2] = ts.pred
-        disk[..., 2] = np.where(self._inside(ts), ts.body, 0.0)  # gone once it has left
+        # Each predator's disk; radius 0 once it has left (compiled: predator_disks).
+        ts.disks = disk = _buffer(ts.disks, ts.pred.shape[:2] + (3,))
+        predator_disks(ts.pred, float(ts.body), float(ts.width), float(ts.height), disk)
         return disk
 
     def observe(self, ts, t, pos, head, graph):
-        inside = self._inside(ts)
-        d = np.hypot(pos[:, None, :, 0] - ts.pred[:, :, None, 0],
-                     pos[:, None, :, 1] - ts.pred[:, :, None, 1])  # [B, P, N]
-        # Touching: bodies in contact, up to the contact resolution's slack (rigid bodies keep
-        # the centres at least 2 body radii apart).
-        touch = ((d < (2 + TOUCH) * ts.body) & inside[..., None]).any(axis=1)
-        ts.caught |= touch
-        ts.near = (d < ts.r_a) & inside[..., None]
-        ts.hold = np.where(touch, ts.hold + 1, 0)
-        new = (ts.hold >= ts.capture_k) & ~ts.captured
-        ts.captured |= new
-        ts.t_cap = np.where((ts.t_cap < 0) & new.any(axis=1), t, ts.t_cap)
-        pr.largest_component(graph.indptr, graph.indices, pos.shape[1], ts.lcc_now)
-        attacked = inside.any(axis=1)
-        ts.lcc_sum += np.where(attacked, ts.lcc_now, 0.0)
-        ts.lcc_n += attacked
-        if ts.strategy != "line":
-            self._aim(ts, t, pos)
+        # One compiled call (swarmcomm.kernels.task_avoid.avoid_observe): touching (bodies in
+        # contact, up to the contact resolution's slack: rigid bodies keep the centres at
+        # least 2 body radii apart), reach, capture, the largest component while a predator
+        # is present; then a steering strategy's aim (avoid_aim, :meth:`_hunt`).
+        pos = np.ascontiguousarray(pos, np.float64)
+        arena = self._arena(ts)
+        avoid_observe(graph.indptr, graph.indices, pos, t, arena,
+                      Contacts(ts.caught, ts.near, ts.hold, ts.captured, ts.t_cap, ts.lcc_sum,
+                               ts.lcc_n, ts.lcc_now))
+        strategy = STRATEGIES[ts.strategy]
+        if strategy != LINE:
+            if not (ts.aim.flags.writeable and ts.aim.flags.c_contiguous
+                    and ts.aim.shape == ts.pred.shape):
+                ts.aim = np.empty_like(ts.pred)  # the kernel writes every aim point
+            avoid_aim(pos, t, arena, ts.captured, self._hunt(ts, strategy))
 
-    def _aim(self, ts, t, pos):
-        """Each steering predator's aim point for its move from t to t + 1."""
-        centre = pr.free_centroid(pos, ts.captured)
-        if ts.strategy == "encircle":
-            n_p = ts.pred.shape[1]
-            rho_min = 0.0 if n_p == 1 else pr.PAIR_GAP * ts.body / (2 * math.sin(math.pi / n_p))
-            ts.aim = pr.encircle_aims(ts.pred, centre, ts.bearing, ts.speed, rho_min)
-            return
-        chase = (np.broadcast_to(centre[:, None, :], ts.pred.shape) if ts.target == "centroid"
-                 else pr.nearest_free(ts.pred, pos, ts.captured))
-        if ts.strategy == "pursue":
-            ts.aim = chase
-            return
-        ts.attacking = pr.relay_attackers(t, ts.period, *ts.pred.shape[:2])
-        wait = pr.ring_aims(centre, ts.bearing, ts.standoff)
-        ts.aim = np.where(ts.attacking[..., None], chase, wait)
+    @staticmethod
+    def _arena(ts) -> Arena:
+        return Arena(ts.pred, float(ts.body), float(ts.width), float(ts.height),
+                     (2 + TOUCH) * ts.body, float(ts.r_a), int(ts.capture_k))
+
+    @staticmethod
+    def _hunt(ts, strategy: int) -> Hunt:
+        """The strategy's aim (docs/model.md section 5.5): encircle closes one step on the
+        free agents' centroid along each predator's bearing, down to the ring where the
+        predators keep PAIR_GAP body radii apart; pursue chases the nearest free agent (or
+        the centroid); relay's attacker of iteration t, predator (t // period) mod P, chases
+        while the others hold on the standoff ring."""
+        n_p = ts.pred.shape[1]
+        rho_min = 0.0 if n_p == 1 else pr.PAIR_GAP * ts.body / (2 * math.sin(math.pi / n_p))
+        return Hunt(strategy, ts.target != "centroid", ts.bearing, ts.aim, ts.attacking,
+                    float(ts.speed), float(rho_min), int(ts.period), float(ts.standoff))
 
     def force(self, ts, pos, head, graph):
-        f = pull(pos, ts.pred[:, 0], ts.push, ts.near[:, 0], away=True)
-        for j in range(1, ts.pred.shape[1]):  # one push per predator within r_a
-            f += pull(pos, ts.pred[:, j], ts.push, ts.near[:, j], away=True)
+        # One push per predator within r_a, summed (compiled: push_away).
+        pos = np.ascontiguousarray(pos, np.float64)
+        ts.force_out = f = _buffer(ts.force_out, pos.shape)
+        push_away(pos, ts.pred, float(ts.push), ts.near, f)
         return f
 
     def move(self, ts, t):
         if ts.strategy == "line":
-            ts.pred = ts.pred + ts.vel
+            np.add(ts.pred, ts.vel, out=ts.pred)
             return
-        pr.steer(ts.pred, ts.phead, ts.aim, ts.speed, ts.turn)
-        pr.keep_apart(ts.pred, ts.width, ts.height, ts.body, PRED_SWEEPS)
+        steer_apart(ts.pred, ts.phead, ts.aim, float(ts.speed), float(ts.turn),
+                    float(ts.width), float(ts.height), float(ts.body), PRED_SWEEPS)
 
     def finish(self, ts, pos, head):
         lcc = np.divide(ts.lcc_sum, ts.lcc_n, out=np.full(len(ts.lcc_n), np.nan),

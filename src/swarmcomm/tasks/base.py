@@ -61,7 +61,7 @@ from swarmcomm.comm.base import Graph
 from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import Glyph
-from swarmcomm.kernels.pull import pull_batch
+from swarmcomm.kernels.pull import pull_batch, pull_point
 from swarmcomm.metrics.base import COMMON, Metric, metric_plugins
 from swarmcomm.registry import Registry
 from swarmcomm.world import place_disks, place_in_disk
@@ -324,14 +324,26 @@ def stack(rows: list[np.ndarray], width: int) -> np.ndarray:
 
 
 def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | None = None,
-         away: bool = False) -> np.ndarray:
+         away: bool = False, out: np.ndarray | None = None) -> np.ndarray:
     """Force of ``weight`` toward (or ``away`` from) a point for the agents in ``mask``.
 
     pos [B, N, 2]; point [B, 2] or [B, N, 2]; mask [B, N] bool or None (all) -> [B, N, 2].
     Agents exactly at the point feel nothing (no NaN). Compiled
-    (:func:`swarmcomm.kernels.pull.pull_batch`).
+    (:func:`swarmcomm.kernels.pull.pull_batch`). ``out``, a C-contiguous float64 array
+    [B, N, 2], receives the force and is returned (a task keeps one in its state, so that its
+    force allocates nothing per iteration); by default a new array.
     """
     pos = np.ascontiguousarray(pos, np.float64)
+    if out is None or out.shape != pos.shape or out.dtype != np.float64 or \
+            not out.flags.c_contiguous or not out.flags.writeable:
+        out = np.empty_like(pos)
+    if (mask is None or (type(mask) is np.ndarray and mask.dtype == np.bool_
+                         and mask.shape == pos.shape[:2] and mask.flags.c_contiguous)) and \
+            type(point) is np.ndarray and point.shape == (pos.shape[0], 2):
+        # One point per trial and a full boolean mask: straight to the kernel.
+        pull_point(pos, np.ascontiguousarray(point, np.float64), float(weight),
+                   _EVERY if mask is None else mask, bool(away), out)
+        return out
     target = point[:, None, :] if point.ndim == 2 else point
     if target.shape[0] != pos.shape[0] or target.shape[1] not in (1, pos.shape[1]):
         target = np.broadcast_to(target, pos.shape)  # numpy's broadcasting (or its error)
@@ -340,12 +352,15 @@ def pull(pos: np.ndarray, point: np.ndarray, weight: float, mask: np.ndarray | N
     # [B, 0] tells the kernel "every agent"; a non-boolean mask weighs the result below.
     kernel_mask = (np.ascontiguousarray(np.broadcast_to(mask, pos.shape[:2])) if boolean
                    else np.zeros((len(pos), 0), np.bool_))
-    out = np.empty_like(pos)
     pull_batch(pos, np.ascontiguousarray(target, np.float64), float(weight), kernel_mask,
                bool(away), out)
     if mask is not None and not boolean:  # a weight per agent: f * mask, as numpy would
         out *= mask[..., None]
     return out
+
+
+#: The kernels' "every agent" mask ([B, 0] of any B: the kernels read only its width).
+_EVERY = np.zeros((1, 0), np.bool_)
 
 
 #: Largest share of the arena that randomly placed, non-overlapping disks may cover: random

@@ -193,13 +193,19 @@ class Composite(Task):
         if not sum(ts.sizes):
             return None
         got = [t.bodies(p) for t, p, k in zip(self.tasks, ts.parts, ts.sizes, strict=True) if k]
+        if len(got) == 1:  # one component has bodies: its own arrays, not a copy
+            return np.asarray(got[0][0], np.float64), np.asarray(got[0][1], np.float64)
         return (np.concatenate([np.asarray(g[0], np.float64) for g in got], axis=1),
                 np.concatenate([np.asarray(g[1], np.float64) for g in got], axis=1))
 
     def occluders(self, ts):
         b = len(ts.pos)
-        return np.concatenate([np.asarray(t.occluders(p), np.float64).reshape(b, -1, 3)
-                               for t, p in zip(self.tasks, ts.parts, strict=True)], axis=1)
+        occ = [np.asarray(t.occluders(p), np.float64).reshape(b, -1, 3)
+               for t, p in zip(self.tasks, ts.parts, strict=True)]
+        some = [o for o in occ if o.shape[1]]
+        if len(some) <= 1:  # at most one component has any: its own array, not a copy
+            return some[0] if some else occ[0]
+        return np.concatenate(some, axis=1)
 
     def _graphs(self, ts: CompositeState, graph: Graph) -> list[Graph]:
         """The graph each component sees: its own bodies only, numbered from n."""

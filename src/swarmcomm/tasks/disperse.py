@@ -3,7 +3,7 @@
 The push has constant strength s (a fraction of the unit swarming force) away from the centre.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -35,10 +35,12 @@ class DisperseParams(BaseModel):
 
 @dataclass(kw_only=True)
 class DisperseState(TaskState):
-    """centre [B, 2] px, the point the push is away from; s, its strength."""
+    """centre [B, 2] px, the point the push is away from; s, its strength; force_out
+    [B, N, 2], the buffer the push is written to (allocated by the first ``force``)."""
 
     centre: np.ndarray
     s: float
+    force_out: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 @register
@@ -86,7 +88,8 @@ class Disperse(Task):
                              centre=np.tile(np.array(c, float), (len(gens), 1)), s=p.s)
 
     def force(self, ts, pos, head, graph):
-        return pull(pos, ts.centre, ts.s, away=True)
+        ts.force_out = pull(pos, ts.centre, ts.s, away=True, out=ts.force_out)
+        return ts.force_out
 
     def snapshot(self, ts, b):
         return {"centre": ts.centre[b].copy()}

@@ -7,15 +7,15 @@ lines of sight, and it is not a swarm member (no swarming force, not counted in 
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from swarmcomm.config import TrialConfig
 from swarmcomm.glyphs import LEADER, Marker
+from swarmcomm.kernels.task_follow import Leader, Stickiness, follow_move, follow_observe
 from swarmcomm.metrics.base import Metric
-from swarmcomm.metrics.task import reaches
 from swarmcomm.tasks.base import Task, TaskState, pull, random_headings, register, start_swarm
 from swarmcomm.world import place_disks
 
@@ -36,7 +36,9 @@ class FollowState(TaskState):
 
     leader [B, 1, 2] px and lhead [B, 1] rad: the leader (a graph node); noise [B, steps] rad:
     its heading steps; sees [B, N] (leader in N_i now), reached [B, N] (a path to it now),
-    ever [B, N] (a path at least once), astk [B, N], sstk [B]: counts of iterations.
+    ever [B, N] (a path at least once), astk [B, N], sstk [B]: counts of iterations;
+    force_out [B, N, 2]: the buffer the task force is written to (allocated by the first
+    ``force``).
     """
 
     leader: np.ndarray
@@ -52,6 +54,7 @@ class FollowState(TaskState):
     ever: np.ndarray
     astk: np.ndarray
     sstk: np.ndarray
+    force_out: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 @register
@@ -100,28 +103,18 @@ class Follow(Task):
         return ts.leader, ts.lhead
 
     def observe(self, ts, t, pos, head, graph):
-        n = pos.shape[1]
-        reaches(graph.indptr, graph.indices, n, n, ts.sees, ts.reached)
-        ts.astk += ts.sees
-        ts.sstk += ts.sees.any(axis=1)
-        ts.ever |= ts.reached
+        follow_observe(graph.indptr, graph.indices, pos.shape[1],
+                       Stickiness(ts.sees, ts.reached, ts.ever, ts.astk, ts.sstk))
 
     def force(self, ts, pos, head, graph):
-        return pull(pos, ts.leader[:, 0, :], ts.omega, ts.sees)
+        ts.force_out = pull(pos, ts.leader[:, 0, :], ts.omega, ts.sees, out=ts.force_out)
+        return ts.force_out
 
     def move(self, ts, t):
-        th = ts.lhead[:, 0] + ts.noise[:, t]
-        x = ts.leader[:, 0, 0] + ts.speed * np.cos(th)
-        y = ts.leader[:, 0, 1] + ts.speed * np.sin(th)
-        lo, hx, hy = ts.body, ts.width - ts.body, ts.height - ts.body
-        hit_x = (x < lo) | (x > hx)
-        hit_y = (y < lo) | (y > hy)
-        vx = np.where(hit_x, -np.cos(th), np.cos(th))
-        vy = np.where(hit_y, -np.sin(th), np.sin(th))
-        th = np.arctan2(vy, vx)
-        ts.leader[:, 0, 0] = np.clip(np.where(hit_x, ts.leader[:, 0, 0], x), lo, hx)
-        ts.leader[:, 0, 1] = np.clip(np.where(hit_y, ts.leader[:, 0, 1], y), lo, hy)
-        ts.lhead[:, 0] = th
+        # Heading step, a step of the leader's speed, reflection at the walls (compiled:
+        # swarmcomm.kernels.task_follow.follow_move).
+        follow_move(t, Leader(ts.leader, ts.lhead, ts.noise, float(ts.speed), float(ts.width),
+                              float(ts.height), float(ts.body)))
 
     def finish(self, ts, pos, head):
         return {"ASTK": ts.astk.mean(axis=1), "SSTK": ts.sstk.copy(),

@@ -4,7 +4,7 @@ An agent that enters the goal area becomes informed; an agent becomes informed w
 it perceives is informed. Informed agents are attracted to the goal with weight omega.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
 from swarmcomm.glyphs import GOAL, INFORMED, Disk, Marker, Ring, Tint
+from swarmcomm.kernels.task_informed import InformedArrays, informed_observe
 from swarmcomm.metrics.base import Metric
 from swarmcomm.metrics.task import (
     DINF,
@@ -22,7 +23,6 @@ from swarmcomm.metrics.task import (
     nan_mean,
     percent_ever,
     percent_reached,
-    spread,
     within,
 )
 from swarmcomm.tasks.base import (
@@ -54,7 +54,8 @@ class InformedState(TaskState):
 
     informed [B, N]; dinf_sum, dinf_n, dinf_now [B]: DINF accumulated, the iterations that
     counted, this iteration's value; first, everyone [B] int: the iteration of the first
-    informed agent and of everyone informed (-1 until then).
+    informed agent and of everyone informed (-1 until then). force_out [B, N, 2]: the buffer
+    the task force is written to (allocated by the first ``force``).
     """
 
     informed: np.ndarray
@@ -63,6 +64,7 @@ class InformedState(TaskState):
     dinf_now: np.ndarray
     first: np.ndarray
     everyone: np.ndarray
+    force_out: np.ndarray | None = field(default=None, repr=False, compare=False)
 
 
 def area_glyphs(snap: dict, colour: str, marker: str, label: str) -> list:
@@ -87,7 +89,29 @@ class Informed:
                     dinf_now=np.zeros(b), first=np.full(b, -1), everyone=np.full(b, -1))
 
     @staticmethod
+    def observe(ts: InformedState, t: int, pos: np.ndarray, graph, point: np.ndarray,
+                hop: bool) -> None:
+        """The events of iteration t in one compiled call
+        (:func:`swarmcomm.kernels.task_informed.informed_observe`): with ``hop`` (goal), one
+        hop of information along links and the agents inside the area informed; then ``ever``
+        for the agents within ``ts.radius`` of ``point`` [B, 2], and :meth:`record`'s
+        bookkeeping."""
+        informed_observe(graph.indptr, graph.indices, np.ascontiguousarray(pos, np.float64),
+                         point, float(ts.radius), hop, t,
+                         InformedArrays(ts.informed, ts.ever, ts.dinf_now, ts.dinf_sum,
+                                        ts.dinf_n, ts.first, ts.everyone))
+
+    @staticmethod
+    def force(ts: InformedState, pos: np.ndarray, point: np.ndarray) -> np.ndarray:
+        """The informed agents' pull of weight ``ts.omega`` toward ``point`` [B, 2], written
+        to ``ts.force_out``."""
+        ts.force_out = pull(pos, point, ts.omega, ts.informed, out=ts.force_out)
+        return ts.force_out
+
+    @staticmethod
     def record(ts: InformedState, t: int, graph) -> None:
+        """DINF of iteration t and the first / all-informed iterations (numpy; the built-in
+        tasks do this inside :meth:`observe`)."""
         inf = ts.informed
         direct_influence(graph.indptr, graph.indices, inf, inf.shape[1], ts.dinf_now)
         ok = ~np.isnan(ts.dinf_now)
@@ -158,14 +182,10 @@ class Goal(Task):
                          **Informed.fields(np.zeros(heads.shape, bool)))
 
     def observe(self, ts, t, pos, head, graph):
-        spread(graph.indptr, graph.indices, ts.informed, pos.shape[1])
-        inside = within(pos, ts.goal, ts.radius)
-        ts.informed |= inside
-        ts.ever |= inside
-        Informed.record(ts, t, graph)
+        Informed.observe(ts, t, pos, graph, ts.goal, hop=True)
 
     def force(self, ts, pos, head, graph):
-        return pull(pos, ts.goal, ts.omega, ts.informed)
+        return Informed.force(ts, pos, ts.goal)
 
     def finish(self, ts, pos, head):
         return {

@@ -13,20 +13,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from swarmcomm.kernels.task_avoid import PAIR_GAP, WALL_GAP, keep_apart, largest_component
 
 __all__ = ["WALL_GAP", "PAIR_GAP", "bearings", "line_offsets", "free_centroid",
            "nearest_free", "encircle_aims", "ring_aims", "relay_attackers", "steer",
            "keep_apart", "largest_component"]
-
-#: Least distance from a steering predator's centre to a wall, in body radii: its own radius,
-#: an agent's diameter, and twice the contact slack (docs/model.md section 2), so that an agent
-#: always fits between a predator and a wall.
-WALL_GAP = 3.05
-#: Least distance between two predators' centres, in body radii: two radii, an agent's
-#: diameter between them, and the slack on both sides.
-PAIR_GAP = 4.1
-
 
 def bearings(theta0: np.ndarray, n_pred: int) -> np.ndarray:
     """Evenly spaced bearings [B, P] rad: theta0 [B] + 2 pi j / P (j = 0 is theta0 itself)."""
@@ -98,103 +90,3 @@ def steer(q: np.ndarray, psi: np.ndarray, aim: np.ndarray, speed: float,
     step = np.minimum(speed, dist)
     q[..., 0] += step * np.cos(psi)
     q[..., 1] += step * np.sin(psi)
-
-
-@njit(cache=True)
-def keep_apart(q, width, height, body, sweeps):
-    """Keep steering predators apart and inside the arena, in place.
-
-    Parameters
-    ----------
-    q : [B, P, 2] float64, px
-        Predator positions (updated in place).
-    width, height, body : float, px
-        The arena and the body radius.
-    sweeps : int
-        Most Gauss-Seidel sweeps per trial: pairs closer than :data:`PAIR_GAP` body radii are
-        moved apart equally along their centre line (a coincident pair along x), then every
-        predator is clamped to :data:`WALL_GAP` body radii from the walls; it stops at the first
-        sweep that moves nothing.
-    """
-    gap = PAIR_GAP * body
-    lo = WALL_GAP * body
-    hx = max(width - lo, lo)
-    hy = max(height - lo, lo)
-    n_pred = q.shape[1]
-    for b in range(q.shape[0]):
-        for _ in range(sweeps):
-            moved = False
-            for i in range(n_pred):
-                for j in range(i + 1, n_pred):
-                    dx = q[b, j, 0] - q[b, i, 0]
-                    dy = q[b, j, 1] - q[b, i, 1]
-                    d = math.sqrt(dx * dx + dy * dy)
-                    if d >= gap:
-                        continue
-                    if d > 0.0:
-                        ux, uy = dx / d, dy / d
-                    else:
-                        ux, uy = 1.0, 0.0
-                    half = 0.5 * (gap - d) * (1.0 + 1e-9)
-                    q[b, i, 0] -= ux * half
-                    q[b, i, 1] -= uy * half
-                    q[b, j, 0] += ux * half
-                    q[b, j, 1] += uy * half
-                    moved = True
-            for i in range(n_pred):
-                x = min(max(q[b, i, 0], lo), hx)
-                y = min(max(q[b, i, 1], lo), hy)
-                if x != q[b, i, 0] or y != q[b, i, 1]:
-                    q[b, i, 0] = x
-                    q[b, i, 1] = y
-                    moved = True
-            if not moved:
-                break
-
-
-@njit(cache=True)
-def _root(parent, i):
-    while parent[i] != i:
-        parent[i] = parent[parent[i]]  # path halving
-        i = parent[i]
-    return i
-
-
-@njit(cache=True)
-def largest_component(indptr, indices, n, out):
-    """Fraction of agents in the largest weakly connected component, per trial.
-
-    Parameters
-    ----------
-    indptr : [B, n + 1] int64; indices : [B, cap] int32
-        The neighbour graphs (rows are the n agents; indices >= n, non-member nodes, are
-        ignored; link direction is ignored).
-    n : int
-        Number of agents.
-    out : [B] float64
-        Receives the size of the largest component divided by n (union-find with path halving
-        and union by size).
-    """
-    parent = np.empty(n, np.int64)
-    size = np.empty(n, np.int64)
-    for b in range(indptr.shape[0]):
-        for i in range(n):
-            parent[i] = i
-            size[i] = 1
-        best = 1 if n > 0 else 0
-        for i in range(n):
-            for s in range(indptr[b, i], indptr[b, i + 1]):
-                j = indices[b, s]
-                if j >= n:
-                    continue
-                ri = _root(parent, i)
-                rj = _root(parent, j)
-                if ri == rj:
-                    continue
-                if size[ri] < size[rj]:
-                    ri, rj = rj, ri
-                parent[rj] = ri
-                size[ri] += size[rj]
-                if size[ri] > best:
-                    best = size[ri]
-        out[b] = best / n if n > 0 else 0.0

@@ -26,7 +26,6 @@ from swarmcomm.tasks.base import (
     TaskState,
     check_disks_fit,
     inform_fraction,
-    pull,
     random_headings,
     register,
     start_swarm,
@@ -118,11 +117,11 @@ class Rally(Task):
                           **Informed.fields(np.stack(informed)))
 
     def observe(self, ts, t, pos, head, graph):
-        ts.ever |= within(pos, ts.point, ts.radius)
-        Informed.record(ts, t, graph)  # no spread: rally information stays with its holders
+        # No hop: rally information stays with its holders.
+        Informed.observe(ts, t, pos, graph, ts.point, hop=False)
 
     def force(self, ts, pos, head, graph):
-        return pull(pos, ts.point, ts.omega, ts.informed)
+        return Informed.force(ts, pos, ts.point)
 
     def finish(self, ts, pos, head):
         return {"PR": percent_reached(pos, ts.point, ts.radius),
