@@ -15,7 +15,10 @@ kernel's agent-steps per second (N / best time), one core::
 ``--ref`` also times the kernels of another copy of ``swarmcomm/kernels/neighbors.py`` (for
 example ``git show HEAD:src/swarmcomm/kernels/neighbors.py > /tmp/old.py``), or of
 ``swarmcomm/kernels/visual.py`` for the visual model, on the same states and checks that both
-give the same graphs.
+give the same graphs. Such a copy imports its helpers from the current package; when those
+changed too (the visual kernel's are spread over ``cover.py``, ``visual_gather.py``,
+``visual_bundles.py``), ``--ref-rev REV`` takes every ``swarmcomm/kernels/*.py`` of a git
+revision instead, as a package of their own (``--ref-rev 12c292a``).
 """
 
 from __future__ import annotations
@@ -61,6 +64,32 @@ def load_module(path: str):
     return mod
 
 
+def load_revision(rev: str):
+    """The kernels of git revision ``rev`` as a package of their own (numba's on-disk cache
+    off): returns its (neighbors, visual) modules."""
+    import subprocess
+    import sys
+    import tempfile
+
+    root = Path(subprocess.run(["git", "rev-parse", "--show-toplevel"], capture_output=True,
+                               text=True, check=True).stdout.strip())
+    names = subprocess.run(["git", "ls-tree", "--name-only", rev, "src/swarmcomm/kernels/"],
+                           capture_output=True, text=True, check=True, cwd=root).stdout.split()
+    pkg = f"swarmcomm_ref_{rev.replace('/', '_').replace('~', '_').replace('^', '_')}"
+    folder = Path(tempfile.mkdtemp(prefix="kernels_ref_"))
+    (folder / pkg).mkdir()
+    (folder / pkg / "__init__.py").write_text("")
+    for name in names:
+        if not name.endswith(".py"):
+            continue
+        src = subprocess.run(["git", "show", f"{rev}:{name}"], capture_output=True, text=True,
+                             check=True, cwd=root).stdout
+        src = src.replace("swarmcomm.kernels.", f"{pkg}.").replace("cache=True", "cache=False")
+        (folder / pkg / Path(name).name).write_text(src)
+    sys.path.insert(0, str(folder))
+    return (importlib.import_module(f"{pkg}.neighbors"), importlib.import_module(f"{pkg}.visual"))
+
+
 def timeit(fn, min_time=1.0, min_reps=5, max_reps=2000):
     fn()  # compile / warm up
     fn()
@@ -91,7 +120,7 @@ def kernel_call(mod, model: str, n: int, pos, head, side):
 
     def call():
         if model == "visual":
-            vmod = current_visual if mod is current else mod
+            vmod = current_visual if mod is current else getattr(mod, "visual_module", mod)
             if "wit" in vmod.visual_batch.py_func.__code__.co_varnames:  # since witnesses
                 vmod.visual_batch(p, h, n, occ, 3.0, d_vis, 2 * math.pi / 3, no_wit, indptr,
                                   indices, nnz)
@@ -112,9 +141,14 @@ def main():
     ap.add_argument("--ns", default="50,200,1000,5000")
     ap.add_argument("--steps", type=int, default=300)
     ap.add_argument("--ref", default=None, help="another neighbors.py to time and compare")
+    ap.add_argument("--ref-rev", default=None,
+                    help="a git revision whose kernels to time and compare (all of them)")
     ap.add_argument("--min-time", type=float, default=1.0, help="seconds per measurement")
     a = ap.parse_args()
     ref = load_module(a.ref) if a.ref else None
+    if a.ref_rev:
+        ref, ref_visual = load_revision(a.ref_rev)
+        ref.visual_module = ref_visual
     print(f"cores: {os.cpu_count()}; times of one kernel call (B = 1), best of repeats")
     head = f"{'model':12s} {'N':>5s} {'best us':>11s} {'mean us':>11s} {'agent-steps/s':>14s}"
     head += f" {'links':>8s}"

@@ -256,10 +256,11 @@ def _add_bench(sub) -> None:
                    "s, in (0, 3600] [1]")
     p.add_argument("--campaign", action="store_true", help="also campaign throughput on a "
                    "sample of the paper preset, with the projected time of the full campaign")
-    p.add_argument("--every", type=int, default=24, help="with --campaign: sample about one "
-                   "cell in k (k >= 1) of each task and model level (seeded) [24]")
-    p.add_argument("--trials", type=int, default=1, help="with --campaign: replicates per "
-                   "sampled cell, run as one batch like a campaign's [1]")
+    p.add_argument("--every", type=int, default=48, help="with --campaign: sample about one "
+                   "cell in k (k >= 1) of each task and model level (seeded) [48]")
+    p.add_argument("--trials", type=int, default=25, help="with --campaign: replicates per "
+                   "sampled cell, run as one batch like a campaign's (the paper's cells run "
+                   "their 25 replicates as one batch) [25]")
     p.add_argument("--workers", type=int, default=2, help="with --campaign: processes, from "
                    "1 to 4 per usable core [2]")
     p.add_argument("--no-models", action="store_true", help="skip the per-model table")
