@@ -67,12 +67,7 @@ def profile(task: str, model: str, n: int, steps: int) -> dict[str, float]:
             return out
         return call
 
-    warm = Stepper(_config(task, model, n, 5), [0])
-    for _ in range(5):
-        warm.communicate()
-        warm.measure()
-        warm.events()
-        warm.advance()
+    Stepper(_config(task, model, n, 5), [0]).run()
     for name, part in names.items():
         setattr(stepper_module, name, timed(part, saved[name]))
     try:
@@ -81,11 +76,7 @@ def profile(task: str, model: str, n: int, steps: int) -> dict[str, float]:
         for part in spent:
             spent[part] = 0.0
         t0 = time.perf_counter()
-        for _ in range(steps):
-            st.communicate()
-            st.measure()
-            st.events()
-            st.advance()
+        st.run(final_graph=False)
         total = time.perf_counter() - t0
     finally:
         for name, fn in saved.items():

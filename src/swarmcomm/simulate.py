@@ -137,26 +137,16 @@ def _simulate_batch(cfg: TrialConfig, seeds: Sequence[int | np.random.SeedSequen
     if record:  # the frames too, before the first array (--save records every iteration)
         check_batch_memory(cfg, len(seeds), frames=len(set(record)))
     run = Stepper(cfg, seeds)
-    steps = cfg.steps
     recorded: set[int] = set(record or ())
     frames: list[list[Frame]] = [[] for _ in range(run.n_b)]
 
-    def snapshot() -> None:
-        for b, fr in enumerate(run.frames()):
-            frames[b].append(fr)
+    def snapshot(st: Stepper) -> None:
+        if st.t in recorded:
+            for b, fr in enumerate(st.frames()):
+                frames[b].append(fr)
 
-    for t in range(steps + 1):
-        if t == steps and t not in recorded:
-            break
-        run.communicate()
-        if t == steps:  # the final state, computed only to be recorded
-            snapshot()
-            break
-        run.measure()
-        if t in recorded:
-            snapshot()
-        run.events()
-        run.advance()
+    # The final state's graph is computed only to be recorded.
+    run.run(snapshot if recorded else None, final_graph=cfg.steps in recorded)
 
     common = run.finish()
     wall = max(time.perf_counter() - start - clock.seconds, 0.0) / run.n_b

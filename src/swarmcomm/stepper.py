@@ -1,12 +1,14 @@
 """A batch of trials advanced one iteration at a time: the step of every simulation.
 
-:class:`Stepper` holds the state of B trials of one configuration (every array ``[B, N, ...]``)
-and exposes the iteration as its parts, so that :func:`swarmcomm.simulate.simulate_batch` and
-the reinforcement-learning environment (:mod:`swarmcomm.env`) run exactly the same compiled
-step. Order of one iteration t (all from the state at t, synchronous):
+:class:`Stepper` holds the state of B trials of one configuration (every array ``[B, N, ...]``).
+Its :meth:`Stepper.sense`, :meth:`Stepper.step` and :meth:`Stepper.run` are the one definition
+of an iteration: :func:`swarmcomm.simulate.simulate_batch`, the reinforcement-learning
+environment (:mod:`swarmcomm.env`) and the viewer's recorder (:mod:`swarmcomm.view.record`)
+all call them, with a hook where they record. Order of one iteration t (all from the state at
+t, synchronous; docs/model.md section 4.5):
 
 1. :meth:`Stepper.communicate`: neighbour graph N_i(t) from the communication model, then link
-   faults;
+   faults; a recorder's hook sees the state and graph here;
 2. :meth:`Stepper.measure`: graph metrics of the iteration (every ``metric_stride``
    iterations);
 3. :meth:`Stepper.events`: task events (discovery, information spread, stickiness ...), then
@@ -14,11 +16,14 @@ step. Order of one iteration t (all from the state at t, synchronous):
 4. :meth:`Stepper.advance`: task force, swarming, environment, noise, turn limit, motion ->
    state at t + 1; motion of task entities (predator, leader); contact: overlapping bodies
    are separated (rigid bodies, docs/model.md section 2).
+
+Steps 1-3 are :meth:`Stepper.sense`; :meth:`Stepper.step` is step 4 of t then 1-3 of t + 1
+(a learner chooses its controls between the two halves).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,19 +34,19 @@ from swarmcomm.config import TrialConfig
 from swarmcomm.errors import ConfigError
 from swarmcomm.kernels.contact import ContactCache, resolve_batch
 from swarmcomm.kernels.dynamics import (
-    ADDITIVE,
-    PRIORITY,
     TURN,
     WEIGHT,
     advance_batch,
     advance_steered,
+    heading_vectors,
+    motion_of,
 )
 from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
 from swarmcomm.kernels.radio import radio_links
 from swarmcomm.kernels.rng import trial_generator, trial_key
 from swarmcomm.metrics.base import metric_plugins
-from swarmcomm.metrics.order import order_parameters
+from swarmcomm.metrics.order import order_parameters_vec
 from swarmcomm.tasks.base import get_task
 
 __all__ = ["Stepper", "Frame", "SERIES", "CONTACT_TOL", "comm_params", "solid_disks",
@@ -163,6 +168,12 @@ class Stepper:
     graph : Graph
         N_i(t) after :meth:`communicate` (CSR over the B trials; nodes ``>= N`` are the task's
         bodies, e.g. the leader).
+    hvec : ndarray [B, N, 2]
+        The unit heading vectors (cos, sin) of ``head``, kept beside the angles by the motion
+        update (docs/model.md section 4.4).
+    motion
+        The motion update's parameters, bound once from the configuration
+        (:func:`swarmcomm.kernels.dynamics.motion_of`).
     nodes_pos : ndarray [B, N + E, 2]
         Every node of the graph: the agents, then the task's bodies.
     task, ts
@@ -186,6 +197,13 @@ class Stepper:
         self.n_b, self.n = n_b, n = self.head.shape
         self._out_pos = np.empty_like(self.pos)
         self._out_head = np.empty_like(self.head)
+        # The motion update's state beside the angles: the unit heading vectors (compiled
+        # cos / sin, the same bits on every CPU), and its parameters, bundled once.
+        self.hvec = np.empty_like(self.pos)
+        heading_vectors(self.head, self.hvec)
+        self._hvec_of = self.head
+        self._out_hvec = np.empty_like(self.pos)
+        self.motion = motion_of(cfg)
         bodies = task.bodies(ts)
         self.n_extra = 0 if bodies is None else bodies[0].shape[1]
         self.nodes_pos = np.empty((n_b, n + self.n_extra, 2))
@@ -250,7 +268,10 @@ class Stepper:
         series["SCC"][:, r] = gm[:, 1]
         series["I"][:, r] = gm[:, 2] * 100.0
         series["DEG"][:, r] = gm[:, 3]
-        order_parameters(self.pos, self.head, series["POL"], series["MIL"], r)
+        if self._hvec_of is not self.head:  # the angles were replaced: their vectors follow
+            heading_vectors(self.head, self.hvec)
+            self._hvec_of = self.head
+        order_parameters_vec(self.pos, self.hvec, series["POL"], series["MIL"], r)
 
     def events(self) -> None:
         """Task events of iteration t, then the metric plugins' observations."""
@@ -272,16 +293,16 @@ class Stepper:
 
         Without either, the rule of docs/model.md section 4 (:func:`advance_batch`).
         """
-        cfg, ts = self.cfg, self.ts
-        z, a, s = cfg.zones, cfg.arena, cfg.swarm
+        ts = self.ts
         f = self.task.force(ts, self.pos, self.head, self.graph)
-        form = PRIORITY if z.swarming == "priority" else ADDITIVE
+        if self._hvec_of is not self.head:  # the angles were replaced: their vectors follow
+            heading_vectors(self.head, self.hvec)
+        state = (self.pos, self.head, self.hvec)
+        graph = (self.graph.indptr, self.graph.indices)
+        force = self._zero_force if f is None else f
+        out = (self._out_pos, self._out_head, self._out_hvec)
         if weight is None and turn is None:
-            advance_batch(self.pos, self.head, self.graph.indptr, self.graph.indices,
-                          self._zero_force if f is None else f, ts.obstacles, self.keys, self.t,
-                          a.width, a.height, s.body_radius, s.speed, s.noise_sigma, s.max_turn,
-                          cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a, z.w_r, z.w_o,
-                          z.w_a, form, self._out_pos, self._out_head)
+            advance_batch(state, graph, force, ts.obstacles, self.keys, self.t, self.motion, out)
         else:
             if weight is not None and turn is not None:
                 raise ConfigError("give a weight or a turn per agent, not both", field="action")
@@ -290,17 +311,64 @@ class Stepper:
             if control.shape != (self.n_b, self.n) or not np.isfinite(control).all():
                 raise ConfigError(f"the control must be finite with shape ({self.n_b}, "
                                   f"{self.n}), got {control.shape}", field="action")
-            advance_steered(self.pos, self.head, self.graph.indptr, self.graph.indices,
-                            self._zero_force if f is None else f, ts.obstacles, self.keys,
-                            self.t, a.width, a.height, s.body_radius, s.speed, s.noise_sigma,
-                            s.max_turn, cfg.wall_margin, a.w_obstacle, z.r_r, z.r_o, z.r_a,
-                            z.w_r, z.w_o, z.w_a, form, mode, control, self._out_pos,
-                            self._out_head)
+            advance_steered(state, graph, force, ts.obstacles, self.keys, self.t, self.motion,
+                            mode, control, out)
         self.pos, self._out_pos = self._out_pos, self.pos
         self.head, self._out_head = self._out_head, self.head
+        self.hvec, self._out_hvec = self._out_hvec, self.hvec
+        self._hvec_of = self.head
         self.task.move(ts, self.t)
         self.contact()
         self.t += 1
+
+    def sense(self, hook: Callable[[Stepper], None] | None = None, *,
+              measure: bool = True) -> None:
+        """The first half of iteration t: what the agents sense before they move.
+
+        N_i(t) (:meth:`communicate`), then ``hook(self)`` (a recorder reads the state and the
+        graph here), then, before the final state (t < steps), the series of iteration t
+        (:meth:`measure`, unless ``measure`` is false) and its events (:meth:`events`). At
+        t = steps only the graph is computed: the final state has no events.
+        """
+        self.communicate()
+        if hook is not None:
+            hook(self)
+        if self.t < self.cfg.steps:
+            if measure:
+                self.measure()
+            self.events()
+
+    def step(self, weight: np.ndarray | None = None, turn: np.ndarray | None = None, *,
+             hook: Callable[[Stepper], None] | None = None, measure: bool = True,
+             final_graph: bool = True) -> None:
+        """The second half of iteration t and the first of t + 1: :meth:`advance` (by the rule,
+        or under per-agent ``weight`` or ``turn`` controls), then :meth:`sense` at t + 1.
+
+        This is the one definition of an iteration that :func:`~swarmcomm.simulate.simulate_batch`,
+        the learning environment (:mod:`swarmcomm.env`) and the viewer's recorder
+        (:mod:`swarmcomm.view.record`) share, so that the same seed gives the same trial in
+        all three. ``final_graph`` false skips the final state's graph (t + 1 = steps), which
+        only a recorder needs.
+        """
+        if self.t >= self.cfg.steps:
+            raise ConfigError(f"the trial is over: it has run its {self.cfg.steps} iterations",
+                              field="steps")
+        self.advance(weight, turn)
+        if self.t < self.cfg.steps or final_graph:
+            self.sense(hook, measure=measure)
+
+    def run(self, hook: Callable[[Stepper], None] | None = None, *,
+            final_graph: bool = True) -> None:
+        """Every iteration from t = 0 to the final state by the rule: :meth:`sense`, then
+        :meth:`step` until t = steps; ``hook(self)`` sees each iteration's state and graph
+        (the final state's only with ``final_graph``)."""
+        if self.t != 0:
+            raise ConfigError("run starts a trial: this one has already advanced",
+                              field="steps")
+        if self.cfg.steps > 0 or final_graph:
+            self.sense(hook)
+        while self.t < self.cfg.steps:
+            self.step(hook=hook, final_graph=final_graph)
 
     def frames(self) -> list[Frame]:
         """Frame of every trial at iteration t (after :meth:`communicate`)."""

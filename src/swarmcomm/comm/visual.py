@@ -1,7 +1,8 @@
 """Visual model: range d_vis, blind spot beyond half-angle phi, exact line-of-sight occlusion.
 
 Every other node's body disk, every obstacle and every bodied task entity (predator, leader)
-occludes; see :func:`swarmcomm.kernels.visual.visual_trial` for the exact rule.
+occludes; docs/model.md section 3.3 gives the exact rule (the kernel:
+:func:`swarmcomm.kernels.visual.visual_trial`).
 """
 
 import numpy as np

@@ -206,7 +206,7 @@ class SwarmCore:
                               field="seed")
         self.seeds = [seed_sequence(s) for s in seeds]
         self.stepper = run = Stepper(self.cfg, self.seeds)
-        self._iteration()
+        run.sense(measure=self.record_metrics)  # iteration 0, as in simulate
         self.terms.reset(run.ts, run.pos, run.head, run.graph)
         return self._observe()
 
@@ -232,24 +232,12 @@ class SwarmCore:
             raise ConfigError("the episode is over: call reset", field="step")
         a = self.control(actions)
         if self.action == "weight":
-            run.advance(weight=a)
+            run.step(weight=a, measure=self.record_metrics)
         else:
-            run.advance(turn=a)
+            run.step(turn=a, measure=self.record_metrics)
         final = run.t >= self.steps
-        self._iteration()
         rewards = self.terms.reward(run.ts, run.pos, run.head, run.graph, final)
         return self._observe(), rewards, final
-
-    def _iteration(self) -> None:
-        """Iteration t's communication, series and events (only communication at t = steps,
-        as ``simulate`` records no events at the final state)."""
-        run = self.stepper
-        run.communicate()
-        if run.t >= self.steps:
-            return
-        if self.record_metrics:
-            run.measure()
-        run.events()
 
     def _observe(self) -> np.ndarray:
         run = self.stepper

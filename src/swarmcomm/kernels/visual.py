@@ -1,7 +1,8 @@
 """Compiled visual neighbour sets: range, blind spot and exact line-of-sight occlusion.
 
 Same array conventions as :mod:`swarmcomm.kernels.neighbors` (nodes, occluders, batches of CSR
-graphs); :func:`visual_trial` documents the exact rule and the sweep that computes it.
+graphs). :func:`visual_trial` computes the rule of docs/model.md section 3.3; that section
+("How the kernel decides it") argues why the result is exact.
 """
 
 from __future__ import annotations
@@ -154,55 +155,38 @@ def visual_trial(pos, head, n_src, n, occ, n_occ, body_r, d_vis, phi, wit, indpt
                  gather_min=GATHER_MIN):
     """N_i = nodes within d_vis, outside the blind spot, with an unoccluded line of sight.
 
-    Exact for the centre-to-centre segment: j is hidden from i when some other disk (another
-    node's body of radius ``body_r`` or a row of ``occ``) has its centre strictly closer to the
-    segment p_i-p_j than its radius, decided by :func:`segment_blocked` (the reference's float
-    formula); range and view use the reference's formulas too. Every pruning step below only
-    skips disks that provably cannot block, or candidates that are provably hidden (bounds
-    widened for rounding), and the first disk found to block ends the search, so the result is
-    the brute-force one, in index order.
+    Parameters
+    ----------
+    pos : ndarray [n, 2] float64, px
+        Nodes, the ``n_src`` viewers first; each is a disk of radius ``body_r`` (px).
+    head : ndarray [n] float64, rad
+        Headings (the viewers' are read).
+    n_src, n : int
+        Viewers (the graph's rows) and nodes.
+    occ : ndarray [n_occ, 3] float64, px
+        Further occluding disks (x, y, radius), never neighbours.
+    d_vis, phi : float
+        Range (px) and view half-angle (rad), docs/model.md section 3.3.
+    wit : ndarray [n_src, n + n_occ] int32, or any other shape for none
+        Witnesses kept from call to call (the disk that last hid j from i); they only save work.
+    indptr : ndarray [n_src + 1] int64; indices : ndarray [cap] int32
+        The CSR rows, written (``indices`` while they fit).
+    gather_min : int
+        Nodes from which viewers gather (:data:`GATHER_MIN`).
 
-    Per viewer i:
+    Returns
+    -------
+    int
+        Links (more than ``cap`` means ``indices`` was too small).
 
-    0. Gather. The nodes are bucketed in a grid once per trial. Starting from i's cell, the
-       rings of cells around it are visited outward; every node met, and every row of ``occ``,
-       is *gathered* (step 1) and lowers the angular cover (:mod:`swarmcomm.kernels.cover`):
-       per bin of direction, a distance beyond which everything in that bin is certainly
-       hidden (0 in the blind spot). A cell whose every direction is covered nearer than the
-       cell (less a body radius) is skipped: its nodes are hidden, and a disk there could only
-       block points beyond the cover, which are hidden already. The rings stop once every node
-       left is farther than a body radius beyond d_vis, or beyond the farthest cover. Gathered
-       candidates covered nearer than themselves are hidden.
-    1. For each gathered disk: squared distance, distance, heading projection, pseudo-angle of
-       the centre and a conservative half-width w of the disk's angular interval from
-       q = r / (|dx| + |dy|), without square roots or trigonometry: w = q (1 + e (2 + 5 e)),
-       e = e0 + e0**3 / 2, e0 = sqrt(2) q, bounds asin(s) / max(1, g - sqrt(2) asin(s))**2 for
-       every g = (|dx| + |dy|) / d in [1, sqrt(2)] and s = q g = r / d (the pseudo-angle's
-       derivative is 1 / g**2 and g is sqrt(2)-Lipschitz); it is used while e < 1/4, the exact
-       tangent interval otherwise. The same pass flags the candidates (in range and in view)
-       and classifies every disk: a distance shell of its near edge d - r; "contains the
-       viewer" (d <= r (1 + 1e-9) + 1e-9: tested against every candidate); or harmless
-       (radius 0, near edge beyond d_vis, or wholly in the blind spot: cos(angle) < cos(phi)
-       - 1.6 r / d - 4e-9, so no direction of its cone passes the view test).
-    2. Counting sort of the gathered occluders by shell: nearest first.
-    3. The interval of bins each occluder's (widened) cone touches (:func:`_intervals`), and
-       the nearest occluder touching each bin (:func:`_nearest_per_bin`, which stops once
-       every bin has one).
-    4. Candidates, pass 1 (independent iterations, no branches): the nearest disk of the
-       candidate's bin is tested; most hidden candidates end here.
-    5. Pass 2, for the rest: only the bins of these candidates get lists, every occluder that
-       touches them, nearest first (:func:`_lazy_lists`). Each candidate tests the disks
-       containing the viewer, then its bin's list in order, skipping disks whose near edge is
-       beyond d_j and stopping at the first shell beyond d_j's; the first disk that blocks
-       hides j, none means j is visible. Before the lists, each candidate tests its *witness*
-       (``wit[i, j]``, when ``wit`` is [n_src, n + n_occ]): the disk that hid j from i when
-       pass 2 last ran for them, usually an earlier iteration. Any disk that blocks proves j
-       hidden, so a witness can only save work: the graph does not depend on ``wit``.
-
-    A disk k that blocks i-j and does not contain p_i has the direction of p_j inside its
-    open tangent cone and its near edge d_k - r_k < d_j, so it is gathered, in j's bin list and
-    not skipped. Cost per viewer: the cells and nodes up to where its view is covered (its
-    neighbourhood in a dense swarm) rather than every disk.
+    Steps per viewer: 0 gather (large swarms), 1 look at every disk, 2 counting sort by
+    shell, 3 bin intervals and nearest occluder per bin, 4 pass 1 (that nearest disk),
+    witnesses, 5 pass 2 (bin lists, exactly). Invariants, argued in docs/model.md section 3.3
+    ("How the kernel decides it"): the range, view and blocking tests are the reference's float
+    formulas; a disk is skipped only when it provably cannot block, a candidate dropped only
+    when some disk is found to block it or the cover proves it hidden (bounds widened for
+    rounding); every disk that blocks i-j and does not contain p_i is in j's bin list, within
+    d_j's shell. So the rows are the brute-force ones, in index order, whatever ``wit`` holds.
     """
     nb = _VIS_BINS  # the bins are the bits of a uint64 mask
     m = n + n_occ

@@ -12,18 +12,21 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-__all__ = ["order_parameters"]
+__all__ = ["order_parameters", "order_parameters_vec"]
 
 
 @njit(cache=True)
-def order_parameters(pos, head, pol, mil, r):
-    """POL and MIL of every trial of a batch at one iteration.
+def order_parameters_vec(pos, hvec, pol, mil, r):
+    """POL and MIL of every trial of a batch at one iteration, from the unit heading vectors.
 
     Parameters
     ----------
-    pos : [B, N, 2] px; head : [B, N] rad
+    pos : [B, N, 2] px; hvec : [B, N, 2]
+        Positions and unit heading vectors h_i (the :class:`~swarmcomm.stepper.Stepper`'s
+        ``hvec``: no cosine or sine to take).
     pol, mil : [B, R] float64
         Receive column ``r`` (the recorded iteration).
     """
@@ -45,8 +48,8 @@ def order_parameters(pos, head, pol, mil, r):
         hy = 0.0
         m = 0.0
         for i in range(n):
-            c = math.cos(head[b, i])
-            s = math.sin(head[b, i])
+            c = hvec[b, i, 0]
+            s = hvec[b, i, 1]
             hx += c
             hy += s
             dx = pos[b, i, 0] - cx
@@ -56,3 +59,22 @@ def order_parameters(pos, head, pol, mil, r):
                 m += (dx * s - dy * c) / d
         pol[b, r] = math.sqrt(hx * hx + hy * hy) / n
         mil[b, r] = abs(m) / n
+
+
+@njit(cache=True)
+def order_parameters(pos, head, pol, mil, r):
+    """POL and MIL of every trial of a batch at one iteration, from the heading angles:
+    :func:`order_parameters_vec` of (cos, sin) of ``head``.
+
+    Parameters
+    ----------
+    pos : [B, N, 2] px; head : [B, N] rad
+    pol, mil : [B, R] float64
+        Receive column ``r`` (the recorded iteration).
+    """
+    hvec = np.empty(head.shape + (2,))
+    for b in range(head.shape[0]):
+        for i in range(head.shape[1]):
+            hvec[b, i, 0] = math.cos(head[b, i])
+            hvec[b, i, 1] = math.sin(head[b, i])
+    order_parameters_vec(pos, hvec, pol, mil, r)

@@ -166,43 +166,44 @@ def record_trial(cfg: TrialConfig, seed: int, *, stride: int | None = None,
     obstacles = np.zeros((0, 3))
     roi_every = max(1, n_frames // _ROI_FRAMES)
     k = kept = 0
-    for t in range(steps + 1):
-        run.communicate()
-        if k < n_frames and shown[k] == t:
-            frame = run.frames()[0]
-            nodes[k] = run.nodes_pos[0]
-            nodes_head[k] = run.nodes_head[0]
-            occ[k] = frame.occluders
-            g = run.graph
-            indptr[k] = g.indptr[0]
-            kept += int(g.indptr[0, -1])
-            if max_links is not None and kept > max_links:
-                raise ConfigError(f"invalid value for 'stride': the trial's links exceed "
-                                  f"{max_links:,} over its frames (at frame {k} of {n_frames}):"
-                                  " raise the stride or narrow the model's range",
-                                  field="stride")
-            indices.append(g.indices[0, : g.indptr[0, -1]].copy())
-            glyph_list, colours[k], note = frame_shapes(frame, cfg, palette)
-            key = repr(glyph_list)
-            shape_of[k] = shape_index.setdefault(key, len(shapes))
-            if shape_of[k] == len(shapes):
-                shapes.append(glyph_list)
-            status.append(note)
-            if k == 0:
-                obstacles = drawn_obstacles(frame)
-            if k % roi_every == 0 or t == steps:
-                frame.edges = np.zeros((0, 2), np.int64)  # the region needs no links
-                roi.append(frame)
-            k += 1
-        if t == steps:
-            break
-        run.measure()
-        run.events()
-        run.advance()
-        if progress is not None:
-            progress(t + 1)
-        if cancel is not None and cancel():
+
+    def record(st: Stepper) -> None:
+        """Iteration t's frame, when it is shown (the hook of :meth:`Stepper.sense`)."""
+        nonlocal k, kept, obstacles
+        t = st.t
+        if t and progress is not None:
+            progress(t)
+        if t and cancel is not None and cancel():
             raise Superseded
+        if not (k < n_frames and shown[k] == t):
+            return
+        frame = st.frames()[0]
+        nodes[k] = st.nodes_pos[0]
+        nodes_head[k] = st.nodes_head[0]
+        occ[k] = frame.occluders
+        g = st.graph
+        indptr[k] = g.indptr[0]
+        kept += int(g.indptr[0, -1])
+        if max_links is not None and kept > max_links:
+            raise ConfigError(f"invalid value for 'stride': the trial's links exceed "
+                              f"{max_links:,} over its frames (at frame {k} of {n_frames}):"
+                              " raise the stride or narrow the model's range",
+                              field="stride")
+        indices.append(g.indices[0, : g.indptr[0, -1]].copy())
+        glyph_list, colours[k], note = frame_shapes(frame, cfg, palette)
+        key = repr(glyph_list)
+        shape_of[k] = shape_index.setdefault(key, len(shapes))
+        if shape_of[k] == len(shapes):
+            shapes.append(glyph_list)
+        status.append(note)
+        if k == 0:
+            obstacles = drawn_obstacles(frame)
+        if k % roi_every == 0 or t == steps:
+            frame.edges = np.zeros((0, 2), np.int64)  # the region needs no links
+            roi.append(frame)
+        k += 1
+
+    run.run(record)
     metrics = {name: float(v[0]) for name, v in run.finish().items()}
     return Recording(cfg=cfg, seed=int(seed), stride=stride, t=np.asarray(shown, np.int64),
                      nodes=nodes, nodes_head=nodes_head, occ=occ, obstacles=obstacles,
