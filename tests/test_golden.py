@@ -1,8 +1,10 @@
-"""A campaign stored before the speed work reproduces exactly, bit for bit, after it.
+"""The golden campaign reproduces exactly, bit for bit.
 
 ``tests/data/golden.sqlite`` holds every built-in task x model (metric, visual, topological),
-at N = 25 and 130, additive and priority swarming, with and without link faults, as run by the
-plain kernels of commit 52390b6 (``tests/data/golden.yaml``). Every fast path must leave every
+at N = 25 and 130, additive and priority swarming, with and without link faults
+(``tests/data/golden.yaml``), as stored after issue 23's one allowed change of results (the
+motion update's formulation and noise sampler, docs/model.md section 4.4); it replaced the
+campaign stored by the plain kernels of commit 52390b6. Every later change must leave every
 number unchanged: each stored trial is re-run from the database alone and compared with ``==``.
 """
 

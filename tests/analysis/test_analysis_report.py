@@ -253,7 +253,7 @@ def test_report_states_and_keeps_its_provenance(golden_numbers):
     rep, _ = golden_numbers
     lines = (rep / "report.md").read_text().splitlines()
     assert lines[2].startswith("Campaign: golden (seed 20261216")
-    assert lines[4].startswith("Computed by: 1 run(s) from 2026-12-16")
+    assert lines[4].startswith("Computed by: 1 run(s) from 2026-12-22")
     assert lines[6].startswith("Analysed by swarmcomm")
     definition = yaml.safe_load((rep / "provenance" / "campaign.yaml").read_text())
     assert definition["name"] == "golden" and definition["trials"] == 1

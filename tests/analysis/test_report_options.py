@@ -125,8 +125,11 @@ def test_latex_tables_compile(tmp_path):
 
 
 def test_numbers_unchanged_by_the_library_statistics(golden_numbers):
-    """ANOVA and Fisher's LSD now come from scipy and scikit-posthocs; the report of the golden
-    campaign written before that change (tests/data/golden_report) is reproduced."""
+    """ANOVA and Fisher's LSD come from scipy and scikit-posthocs; the report of the golden
+    campaign stored in tests/data/golden_report is reproduced. (Written by the hand-rolled
+    statistics before that change, for the golden campaign of commit 52390b6; rewritten by the
+    library statistics, which had reproduced it to 1e-12, when issue 23 replaced the golden
+    campaign.)"""
     _, tables = golden_numbers  # the default options; the figures do not change a number
     old = pd.read_csv(DATA / "golden_report" / "anova.csv")
     new = tables["anova"].merge(old, on=["task", "metric"], suffixes=("", "_old"))

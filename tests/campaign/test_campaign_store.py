@@ -307,9 +307,10 @@ def test_parquet_export_carries_the_definition_runs_and_versions(tmp_path):
 
 
 def test_a_database_of_an_earlier_version_resumes_but_a_changed_campaign_is_refused(tmp_path):
-    # The golden database was stored before the fields of the newer models existed
-    # (d_top, hybrid_a ...): its cells, read by this version, take their defaults and equal
-    # the campaign's, so it resumes. A real change of a cell is still refused.
+    # tests/data/earlier_version.sqlite (the golden campaign as commit 52390b6 stored it) was
+    # stored before the fields of the newer models existed (d_top, hybrid_a ...): its cells,
+    # read by this version, take their defaults and equal the campaign's, so it resumes. A
+    # real change of a cell is still refused.
     import shutil
 
     from swarmcomm.campaign.design import cell_config_json
@@ -317,7 +318,7 @@ def test_a_database_of_an_earlier_version_resumes_but_a_changed_campaign_is_refu
     from swarmcomm.config import ConfigError
 
     db = tmp_path / "r.sqlite"
-    shutil.copy(GOLDEN, db)
+    shutil.copy(GOLDEN.with_name("earlier_version.sqlite"), db)
     campaign = load_campaign(GOLDEN.with_suffix(".yaml"))
     stored = read_campaign(db)
     assert stored.fingerprint != campaign.fingerprint  # written with fewer fields

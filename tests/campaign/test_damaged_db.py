@@ -37,6 +37,15 @@ GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden.sqlite"
 PREFIX = "swarmcomm: error: the results database is damaged: "
 FIRST_TRIAL = "rowid = (SELECT MIN(rowid) FROM {table})"
 
+
+def _first_key() -> str:
+    with contextlib.closing(sqlite3.connect(f"{GOLDEN.as_uri()}?immutable=1", uri=True)) as c:
+        return c.execute("SELECT key FROM trials ORDER BY rowid LIMIT 1").fetchone()[0]
+
+
+#: The key of the golden database's first trial row: the one each damage below is written to.
+FIRST = _first_key()
+
 #: (table, column, value written, text the message names): every kind the issue lists, and
 #: a wrong storage class in a column of each table.
 KINDS = [
@@ -52,19 +61,16 @@ KINDS = [
     ("cells", "config", "[1]", "(expected the cell's configuration as a JSON object)"),
     ("cells", "idx", 1.5, "cells.idx of cell 'targets/metric/N=25,p_drop=0,swarming=additive' "
                           "holds the number 1.5"),
-    ("trials", "seed", "abc", "trials.seed of trial 'follow/visual/N=25,p_drop=0.1,"
-                              "swarming=priority/0' holds the text 'abc' (expected an integer)"),
-    ("trials", "replicate", "abc", "trials.replicate of trial 'follow/visual/"),
-    ("trials", "PF", "abc", "trials.PF of trial 'follow/visual/N=25,p_drop=0.1,swarming="
-                            "priority/0' holds the text 'abc' (expected a number or NULL)"),
-    ("trials", "N", "25", "trials.N of trial 'follow/visual/N=25,p_drop=0.1,swarming="
-                          "priority/0' holds the text '25' (expected a number, as 167 other"),
-    ("trials", "N", b"\x01", "trials.N of trial 'follow/"),
-    ("trials", "status", "maybe", "trials.status of trial 'follow/visual/"),
-    ("trials", "cell", "nosuch", "trials.cell of trial 'follow/visual/"),
+    ("trials", "seed", "abc", f"trials.seed of trial '{FIRST}' holds the text 'abc' (expected an integer)"),
+    ("trials", "replicate", "abc", f"trials.replicate of trial '{FIRST}'"),
+    ("trials", "PF", "abc", f"trials.PF of trial '{FIRST}' holds the text 'abc' (expected a number or NULL)"),
+    ("trials", "N", "25", f"trials.N of trial '{FIRST}' holds the text '25' (expected a number, as 167 other"),
+    ("trials", "N", b"\x01", f"trials.N of trial '{FIRST}'"),
+    ("trials", "status", "maybe", f"trials.status of trial '{FIRST}'"),
+    ("trials", "cell", "nosuch", f"trials.cell of trial '{FIRST}'"),
     ("trials", "key", "x/0", "trials.key of trial 'x/0' holds the text 'x/0' (expected its "
                              "cell's key"),
-    ("trials", "error", b"\xff", "trials.error of trial 'follow/"),
+    ("trials", "error", b"\xff", f"trials.error of trial '{FIRST}'"),
     ("runs", "done", "x", "runs.done of run 1 holds the text 'x' (expected an integer)"),
     ("runs", "workers", 1.5, "runs.workers of run 1 holds the number 1.5"),
 ]
@@ -171,8 +177,7 @@ def test_a_null_in_a_not_null_column_is_named_too(tmp_path, capsys):
     with contextlib.closing(sqlite3.connect(db)) as conn:
         conn.execute(f"UPDATE trials SET seed = NULL WHERE {FIRST_TRIAL.format(table='trials')}")
         conn.commit()
-    refused_everywhere(db, tmp_path / "out", "trials.seed of trial 'follow/visual/N=25,p_drop="
-                       "0.1,swarming=priority/0' holds NULL (expected an integer)", capsys)
+    refused_everywhere(db, tmp_path / "out", f"trials.seed of trial '{FIRST}' holds NULL (expected an integer)", capsys)
 
 
 def test_a_missing_runs_table_and_a_newer_schema(tmp_path, capsys):

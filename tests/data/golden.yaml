@@ -1,6 +1,8 @@
-# Golden campaign: every built-in task x model, stored by the code before the speed work
-# (commit 52390b6). tests/test_golden.py re-runs every stored trial and requires the very same
-# numbers, bit for bit: the fast paths must not change a result.
+# Golden campaign: every built-in task x model, stored by the code of issue 23 (the one allowed
+# change of results: the motion update's new formulation and noise sampler, docs/model.md
+# section 4.4), replacing the campaign stored by commit 52390b6. tests/test_golden.py re-runs
+# every stored trial and requires the very same numbers, bit for bit: no later change may
+# change a result. Made with: swarmcomm campaign run tests/data/golden.yaml --db golden.sqlite
 name: golden
 seed: 20261216
 trials: 1
