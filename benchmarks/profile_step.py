@@ -4,8 +4,8 @@ For each (task, model) it runs one trial through :class:`swarmcomm.stepper.Stepp
 kernels are compiled, and times every part of every iteration on one core:
 
 - ``comm``: the neighbour sets N_i (the model's kernel, link faults);
-- ``graph``: the per-iteration graph metrics (NCC, SCC, I, DEG);
-- ``order``: polarisation and milling (POL, MIL);
+- ``series``: the per-iteration series: graph metrics (NCC, SCC, I, DEG), polarisation and
+  milling (POL, MIL), one compiled call (:func:`swarmcomm.metrics.series.record_series`);
 - ``advance``: the motion kernel (swarming, task force, environment, noise, turn limit, walls);
 - ``contact``: the rigid-body contact resolution;
 - ``other``: the rest (task events and force, metric plugins, the loop in Python).
@@ -42,7 +42,7 @@ from swarmcomm.stepper import Stepper
 
 CASES = ["flock:metric", "flock:topological", "flock:visual", "targets:metric",
          "targets:topological", "targets:visual", "rally:visual"]
-PARTS = ("comm", "graph", "order", "advance", "contact", "other")
+PARTS = ("comm", "series", "advance", "contact", "other")
 
 
 def _config(task: str, model: str, n: int, steps: int):
@@ -55,8 +55,7 @@ def _config(task: str, model: str, n: int, steps: int):
 def profile(task: str, model: str, n: int, steps: int) -> dict[str, float]:
     """Seconds per part over one trial of ``steps`` iterations (kernels compiled first)."""
     spent = dict.fromkeys(PARTS, 0.0)
-    names = {"advance_batch": "advance", "resolve_batch": "contact",
-             "graph_metrics_batch": "graph", "order_parameters": "order"}
+    names = {"advance_batch": "advance", "resolve_batch": "contact", "record_series": "series"}
     saved = {name: getattr(stepper_module, name) for name in names}
 
     def timed(part, fn):

@@ -41,12 +41,11 @@ from swarmcomm.kernels.dynamics import (
     heading_vectors,
     motion_of,
 )
-from swarmcomm.kernels.graph import graph_metrics_batch
 from swarmcomm.kernels.neighbors import drop_links
 from swarmcomm.kernels.radio import radio_links
 from swarmcomm.kernels.rng import trial_generator, trial_key
 from swarmcomm.metrics.base import metric_plugins
-from swarmcomm.metrics.order import order_parameters_vec
+from swarmcomm.metrics.series import record_series
 from swarmcomm.tasks.base import get_task
 
 __all__ = ["Stepper", "Frame", "SERIES", "CONTACT_TOL", "comm_params", "solid_disks",
@@ -214,7 +213,9 @@ class Stepper:
         self._zero_force = np.zeros((n_b, n, 2))
         self._gm = np.zeros((n_b, 4))
         stride = cfg.run.metric_stride
-        self.series = {k: np.zeros((n_b, -(-cfg.steps // stride))) for k in SERIES}
+        # One array, one row per series (SERIES' order), written by one compiled call.
+        self._series = np.zeros((len(SERIES), n_b, -(-cfg.steps // stride)))
+        self.series = {k: self._series[q] for q, k in enumerate(SERIES)}
         self.overlap = np.zeros(n_b)
         s = cfg.swarm
         # Without rigid bodies no sweep runs, and OVL measures how deep bodies interpenetrate.
@@ -261,17 +262,11 @@ class Stepper:
         stride = self.cfg.run.metric_stride
         if self.t % stride:
             return
-        r = self.t // stride
-        gm, series = self._gm, self.series
-        graph_metrics_batch(self.graph.indptr, self.graph.indices, self.n, gm)
-        series["NCC"][:, r] = gm[:, 0]
-        series["SCC"][:, r] = gm[:, 1]
-        series["I"][:, r] = gm[:, 2] * 100.0
-        series["DEG"][:, r] = gm[:, 3]
         if self._hvec_of is not self.head:  # the angles were replaced: their vectors follow
             heading_vectors(self.head, self.hvec)
             self._hvec_of = self.head
-        order_parameters_vec(self.pos, self.hvec, series["POL"], series["MIL"], r)
+        record_series(self.graph.indptr, self.graph.indices, self.n, self.pos, self.hvec,
+                      self._gm, self._series, self.t // stride)
 
     def events(self) -> None:
         """Task events of iteration t, then the metric plugins' observations."""
