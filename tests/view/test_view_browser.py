@@ -136,10 +136,15 @@ def test_clicked_agent_shows_its_neighbour_set(live_server, browser):
         assert not set(st["occluded"]) & set(st["highlighted"])
         # another model's N_i of the same state, computed by the server on demand
         page.select_option("#focus", "topological")
-        page.wait_for_function("viewer.state.focus === 'topological' && "
-                               "viewer.state.highlighted !== null && "
-                               "viewer.state.highlighted.length === 7", timeout=30_000)
-        assert page_state(page)["highlighted"] == graph_row(rec, k, i, "topological")
+        want = graph_row(rec, k, i, "topological")
+        row = json.dumps(json.dumps(want, separators=(",", ":")))
+        # the wait names the row itself: a length alone was met by the visual row of the same
+        # length still shown before the next draw (a race seen under load in CI)
+        with contextlib.suppress(PlaywrightTimeout):
+            page.wait_for_function("viewer.state.focus === 'topological' && JSON.stringify("
+                                   f"viewer.state.highlighted) === {row}",
+                                   timeout=30_000)
+        assert page_state(page)["highlighted"] == want
         # a click far from every agent (a corner of the view) clears the selection
         box = page.locator("#canvas").bounding_box()
         page.mouse.click(box["x"] + 4, box["y"] + 4)

@@ -301,7 +301,12 @@
     }
     focus.value = state.focus;
   }
-  $("focus").addEventListener("change", (e) => { state.focus = e.target.value; requestLinks(); dirty = true; });
+  $("focus").addEventListener("change", (e) => {
+    state.focus = e.target.value;
+    updateSelection();  // never the old model's N_i beside the new focus, not even until the next draw
+    requestLinks();
+    dirty = true;
+  });
 
   function buildLegend() {
     const box = $("legend");
