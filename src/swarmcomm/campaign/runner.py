@@ -98,7 +98,7 @@ class Batch:
         """What a worker receives."""
         return BatchJob(self.config, tuple(t.key for t in self.trials),
                         tuple(t.seed for t in self.trials), self.plugins, self.series,
-                        self.plugin_path)
+                        self.plugin_path, code_fingerprint())
 
 
 def cell_cost(cell: Cell) -> int:

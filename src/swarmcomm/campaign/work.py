@@ -40,6 +40,9 @@ class BatchJob:
     plugin_path : tuple of str
         The ``--plugin-path`` folders the plugins are imported from first: the driver's rule
         (:func:`swarmcomm.registry.load_plugins`: never the worker's current folder).
+    fingerprint : str
+        The driver's code fingerprint: a worker whose code differs runs nothing and answers
+        with its own fingerprint, so that the driver refuses it at once ("" runs anyway).
     """
 
     config: str
@@ -48,6 +51,7 @@ class BatchJob:
     plugins: tuple[str, ...] = ()
     series: bool = False
     plugin_path: tuple[str, ...] = ()
+    fingerprint: str = ""
 
 
 @dataclass(frozen=True)
@@ -102,9 +106,14 @@ def run_batch(job: BatchJob) -> BatchResult:
     """Run one batch; never raises for a failing trial.
 
     Returns the outcomes (one per key, in order) with this process's code fingerprint and
-    label: the driver stores them only if the fingerprint is its own.
+    label: the driver stores them only if the fingerprint is its own. A worker whose code is
+    not the driver's (``job.fingerprint``) returns no outcome: the batch would be thrown away,
+    so it is not run (nor are kernels compiled for it).
     """
-    return BatchResult(_outcomes(job), code_fingerprint(), process_label())
+    own = code_fingerprint()
+    if job.fingerprint and job.fingerprint != own:
+        return BatchResult([], own, process_label())
+    return BatchResult(_outcomes(job), own, process_label())
 
 
 def _outcomes(job: BatchJob) -> list[TrialOutcome]:
