@@ -9,10 +9,14 @@ from hypothesis import strategies as st
 
 from swarmcomm.kernels.dynamics import (
     ADDITIVE,
+    LINKS,
+    PLAIN,
     PRIORITY,
     RULE,
     TURN,
+    UNIT,
     WEIGHT,
+    ZONES,
     advance_batch,
     advance_steered,
     heading_vectors,
@@ -50,11 +54,13 @@ def vectors(head):
 
 
 def kernel_step(pos, head, hvec, nbrs, ftask, obstacles, key, t, p, priority, mode=RULE,
-                control=None):
-    """One compiled iteration of one trial (a batch of one) -> (pos, head, hvec)."""
+                control=None, plain=False, links=False):
+    """One compiled iteration of one trial (a batch of one) -> (pos, head, hvec); ``plain``
+    and ``links`` are the readings ``zone_sums: plain`` and ``steered_by: links``."""
     indptr, indices = csr(nbrs)
     out = (np.empty((1,) + pos.shape), np.empty((1,) + head.shape), np.empty((1,) + pos.shape))
-    mp = motion_params(form=PRIORITY if priority else ADDITIVE, **p)
+    mp = motion_params(form=PRIORITY if priority else ADDITIVE, sums=PLAIN if plain else UNIT,
+                       steer=LINKS if links else ZONES, **p)
     state = (pos[None], head[None], hvec[None])
     args = (state, (indptr[None], indices[None]), ftask[None],
             np.asarray(obstacles, np.float64).reshape(1, -1, 3), np.array([key], np.uint64), t,
@@ -102,13 +108,14 @@ def states(draw):
     params = dict(PARAMS, noise_sigma=draw(st.sampled_from([0.0, 0.05, 0.5, 4.0])),
                   max_turn=draw(st.sampled_from([0.05, 0.15, 1.0, math.pi])),
                   w_obstacle=draw(st.sampled_from([1.0, 2.5])))
-    return pos, head, nbrs, ftask, obstacles, seed, draw(st.booleans()), params
+    readings = dict(plain=draw(st.booleans()), links=draw(st.booleans()))
+    return pos, head, nbrs, ftask, obstacles, seed, draw(st.booleans()), params, readings
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(states(), st.integers(0, 10_000), st.sampled_from([RULE, WEIGHT, TURN]), st.data())
 def test_advance_matches_reference(state, t, mode, data):
-    pos, head, nbrs, ftask, obstacles, key, priority, p = state
+    pos, head, nbrs, ftask, obstacles, key, priority, p, readings = state
     n = len(head)
     rng = np.random.default_rng(key + 1)
     control = None
@@ -118,10 +125,10 @@ def test_advance_matches_reference(state, t, mode, data):
         control = rng.uniform(-1.0, 1.0, n) * data.draw(st.sampled_from([0.0, 0.1, 1.0]))
     hvec = vectors(head)
     got = kernel_step(pos, head, hvec, nbrs, ftask, obstacles, key, t, p, priority, mode,
-                      control)
+                      control, **readings)
     want = step_ref(pos.tolist(), head.tolist(), hvec.tolist(), nbrs, ftask.tolist(),
                     obstacles.tolist(), np.uint64(key), t, priority=priority, mode=mode,
-                    control=None if control is None else control.tolist(), **p)
+                    control=None if control is None else control.tolist(), **readings, **p)
     for g, w in zip(got, want, strict=True):
         assert_bitwise(g, w)
     new_pos, new_head, new_hvec = got
@@ -130,7 +137,7 @@ def test_advance_matches_reference(state, t, mode, data):
     assert np.allclose(np.hypot(new_hvec[:, 0], new_hvec[:, 1]), 1.0, rtol=0, atol=1e-15)
     if mode == WEIGHT and (control == 1.0).all():  # a weight of one is the rule, bit for bit
         for g, w in zip(got, kernel_step(pos, head, hvec, nbrs, ftask, obstacles, key, t, p,
-                                         priority), strict=True):
+                                         priority, **readings), strict=True):
             assert_bitwise(g, w)
 
 

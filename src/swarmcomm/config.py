@@ -88,6 +88,17 @@ class ZoneConfig(_Frozen):
     swarming: Literal["additive", "priority"] = Field(
         "additive", description="additive form of the study, or Couzin-2002 priority form "
         "(repulsion alone when any neighbour is in the repulsion zone)")
+    zone_sums: Literal["unit", "plain"] = Field(
+        "unit", description="how the zones' sums enter the swarming direction: 'unit' turns "
+        "each zone's sum into a unit vector before weighting, s_i = unit(w_r unit(F_r) + "
+        "w_o unit(F_o) + w_a unit(F_a)); 'plain' weights the sums themselves, s_i = unit(w_r "
+        "F_r + w_o F_o + w_a F_a), as the study's equation writes F_r + F_o + F_a "
+        "(docs/model.md sections 4.1 and 8)")
+    steered_by: Literal["zones", "links"] = Field(
+        "zones", description="which members of N_i steer agent i: 'zones', those within r_a "
+        "(a member beyond r_a is perceived but does not steer); 'links', every member, those "
+        "at d >= r_o in the attraction zone whatever their distance (docs/model.md sections "
+        "4.1 and 8)")
 
 
 class CommConfig(_Frozen):

@@ -107,8 +107,14 @@ def noise_ref(key, t, i):
         a += 1
 
 
-def swarming(pos, hvec, nbrs, i, *, r_r, r_o, r_a, w_r, w_o, w_a, priority):
-    """Agent i's unit swarming direction s_i (docs/model.md sections 4.1 and 4.2)."""
+def swarming(pos, hvec, nbrs, i, *, r_r, r_o, r_a, w_r, w_o, w_a, priority, plain=False,
+             links=False):
+    """Agent i's unit swarming direction s_i (docs/model.md sections 4.1 and 4.2).
+
+    ``plain``: the zones' sums are weighted as they are (``zone_sums: plain``), not as unit
+    vectors. ``links``: every member of N_i steers, those at d >= r_o attract whatever their
+    distance (``steered_by: links``).
+    """
     n = len(pos)
     xi, yi = pos[i]
     rep, ori, att = [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]
@@ -126,9 +132,17 @@ def swarming(pos, hvec, nbrs, i, *, r_r, r_o, r_a, w_r, w_o, w_a, priority):
         elif d2 < r_o * r_o:
             ori[0] += hvec[j][0]
             ori[1] += hvec[j][1]
-        elif d2 < r_a * r_a:
+        elif links or d2 < r_a * r_a:
             att[0] += dx * inv
             att[1] += dy * inv
+    if plain:
+        f = [w_r * rep[0], w_r * rep[1]]
+        if not (priority and any_rep):
+            for w, v in ((w_o, ori), (w_a, att)):
+                f[0] += w * v[0]
+                f[1] += w * v[1]
+        s = unit(*f)
+        return tuple(hvec[i]) if s == (0.0, 0.0) else s
     f = [w_r * c for c in unit(*rep)]
     if not (priority and any_rep):
         for w, v in ((w_o, ori), (w_a, att)):
@@ -141,10 +155,11 @@ def swarming(pos, hvec, nbrs, i, *, r_r, r_o, r_a, w_r, w_o, w_a, priority):
 
 def step_ref(pos, head, hvec, nbrs, ftask, obstacles, key, t, *, width, height, body_r,
              speed, noise_sigma, max_turn, margin, w_obstacle, r_r, r_o, r_a, w_r, w_o, w_a,
-             priority, mode=RULE, control=None):
+             priority, plain=False, links=False, mode=RULE, control=None):
     """One iteration for one trial; nbrs[i] lists N_i, hvec[i] is agent i's unit heading.
 
-    ``mode`` and ``control`` as in :func:`swarmcomm.kernels.dynamics.advance_steered`.
+    ``plain`` and ``links`` as in :func:`swarming`; ``mode`` and ``control`` as in
+    :func:`swarmcomm.kernels.dynamics.advance_steered`.
     Returns (new_pos, new_head, new_hvec) lists.
     """
     n = len(pos)
@@ -160,7 +175,7 @@ def step_ref(pos, head, hvec, nbrs, ftask, obstacles, key, t, *, width, height, 
                 turn += noise_sigma * xi_noise
         else:
             s = swarming(pos, hvec, nbrs, i, r_r=r_r, r_o=r_o, r_a=r_a, w_r=w_r, w_o=w_o,
-                         w_a=w_a, priority=priority)
+                         w_a=w_a, priority=priority, plain=plain, links=links)
             a = control[i] if mode == WEIGHT else 1.0
             d = [a * s[0] + ftask[i][0], a * s[1] + ftask[i][1]]
             for cx, cy, rad in obstacles:

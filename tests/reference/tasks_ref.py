@@ -2,7 +2,8 @@
 
 These are the hooks as they were written in numpy before they were compiled (issue 23): every
 function here is a verbatim copy of the old code, kept so that the compiled hooks can be tested
-equal to them, bit for bit, on random states (``tests/tasks/test_tasks_fast.py``). They call
+equal to them, bit for bit, on random states (``tests/tasks/test_tasks_fast.py``); the one
+addition, :func:`push_ref`, is the goal's ``spread: push`` hop written plainly. They call
 only the kernels that were already compiled then (the graph bookkeeping of
 :mod:`swarmcomm.metrics.task`, :func:`swarmcomm.kernels.pull.pull_batch`,
 :func:`swarmcomm.tasks.predators.keep_apart`; ``largest_component`` as it was is copied here).
@@ -25,7 +26,7 @@ from swarmcomm.tasks import predators as pr
 from swarmcomm.tasks.base import Task
 from swarmcomm.tasks.composite import Composite, own_links
 
-__all__ = ["pull_ref", "record_ref", "largest_component_ref", "HOOKS", "reference",
+__all__ = ["pull_ref", "push_ref", "record_ref", "largest_component_ref", "HOOKS", "reference",
            "place_ref", "place_disks_ref", "place_in_disk_ref"]
 
 TOUCH = 0.05
@@ -101,8 +102,23 @@ def record_ref(ts, t, graph):
     ts.everyone[(ts.everyone < 0) & inf.all(axis=1)] = t
 
 
+def push_ref(indptr, indices, informed, n):
+    """One hop along reversed links (goal's ``spread: push``), in plain Python: i becomes
+    informed when some j informed before the hop has i in N_j. informed [B, N], in place."""
+    for b in range(informed.shape[0]):
+        before = informed[b].copy()
+        for j in range(n):
+            if before[j]:
+                for s in range(indptr[b, j], indptr[b, j + 1]):
+                    if indices[b, s] < n:
+                        informed[b, indices[b, s]] = True
+
+
 def goal_observe(ts, t, pos, head, graph):
-    spread(graph.indptr, graph.indices, ts.informed, pos.shape[1])
+    if ts.spread == "push":
+        push_ref(graph.indptr, graph.indices, ts.informed, pos.shape[1])
+    else:
+        spread(graph.indptr, graph.indices, ts.informed, pos.shape[1])
     inside = within(pos, ts.goal, ts.radius)
     ts.informed |= inside
     ts.ever |= inside

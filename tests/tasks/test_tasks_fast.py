@@ -115,10 +115,11 @@ def run_hooks(task_name, ts, t, pos, graph):
 
 @SETTINGS
 @given(seed=st.integers(0, 2**31), n=st.integers(1, 24), n_b=st.integers(1, 3),
-       task=st.sampled_from(["goal", "rally"]), t=st.integers(0, 40))
-def test_goal_and_rally_hooks_equal_the_reference(seed, n, n_b, task, t):
+       task=st.sampled_from(["goal", "rally"]), t=st.integers(0, 40),
+       spread=st.sampled_from(["pull", "push"]))
+def test_goal_and_rally_hooks_equal_the_reference(seed, n, n_b, task, t, spread):
     rng = np.random.default_rng(seed)
-    cfg, ts = state(task, seed, n_b, n, **({"g": 1} if task == "rally" else {}))
+    cfg, ts = state(task, seed, n_b, n, **({"g": 1} if task == "rally" else {"spread": spread}))
     w, h = cfg.arena.width, cfg.arena.height
     point = ts.goal if task == "goal" else ts.point
     ts.radius = float(rng.choice([1.0, 50.0, 400.0]))
@@ -249,6 +250,7 @@ def test_placement_equals_the_reference(seed, n, keep, gap, radius, disk):
 # ----------------------------------------------------------------------------- whole trials
 TRIALS = [
     ("targets", "metric", {}), ("goal", "metric", {}), ("goal", "visual", {"N_o": 3}),
+    ("goal", "topological", {"spread": "push"}), ("goal", "visual", {"spread": "push"}),
     ("rally", "topological", {"g": 2}), ("disperse", "metric", {}), ("flock", "metric", {}),
     ("avoid", "metric", {}), ("avoid", "visual", {"n_pred": 2}),
     ("avoid", "metric", {"strategy": "pursue", "n_pred": 3}),

@@ -25,6 +25,16 @@ from swarmcomm.kernels.rng import NOISE, counter_prefix, ziggurat_normal
 ADDITIVE = 0
 PRIORITY = 1
 
+#: How the zones' sums enter the swarming direction (``zones.zone_sums``, docs/model.md
+#: section 4.1): each sum as a unit vector, or the sums themselves.
+UNIT = 0
+PLAIN = 1
+
+#: Who steers an agent (``zones.steered_by``, docs/model.md section 4.1): the members of N_i
+#: within r_a, or every member (those at d >= r_o attract whatever their distance).
+ZONES = 0
+LINKS = 1
+
 #: How :func:`advance_steered` sets each agent's heading: by the rule, by the rule with a
 #: learner's weight on the swarming direction, or by a learner's turn.
 RULE = 0
@@ -44,28 +54,36 @@ _TWO_PI = 2.0 * math.pi
 #: The motion update's parameters (docs/model.md sections 2 and 4) as one structured record:
 #: lengths in px, angles in rad, weights dimensionless; ``cos_turn`` and ``sin_turn`` are
 #: ``math.cos(max_turn)`` and ``math.sin(max_turn)``, computed once; ``form`` is ``ADDITIVE``
-#: or ``PRIORITY``. A kernel reads the fields by name (``mp.r_o``), so two parameters cannot
-#: be swapped by position. (A record rather than a named tuple: numba types a record array's
-#: argument in its fast path, a named tuple's in Python, about 1.7 us more per call.)
+#: or ``PRIORITY``, ``sums`` ``UNIT`` or ``PLAIN``, ``steer`` ``ZONES`` or ``LINKS``. A kernel
+#: reads the fields by name (``mp.r_o``), so two parameters cannot be swapped by position. (A
+#: record rather than a named tuple: numba types a record array's argument in its fast path, a
+#: named tuple's in Python, about 1.7 us more per call.)
 MOTION = np.dtype([("width", np.float64), ("height", np.float64), ("body_r", np.float64),
                    ("speed", np.float64), ("noise_sigma", np.float64),
                    ("max_turn", np.float64), ("cos_turn", np.float64),
                    ("sin_turn", np.float64), ("margin", np.float64),
                    ("w_obstacle", np.float64), ("r_r", np.float64), ("r_o", np.float64),
                    ("r_a", np.float64), ("w_r", np.float64), ("w_o", np.float64),
-                   ("w_a", np.float64), ("form", np.int64)], align=True)
+                   ("w_a", np.float64), ("form", np.int64), ("sums", np.int64),
+                   ("steer", np.int64)], align=True)
 
 
 def motion_params(*, width: float, height: float, body_r: float, speed: float,
                   noise_sigma: float, max_turn: float, margin: float, w_obstacle: float,
                   r_r: float, r_o: float, r_a: float, w_r: float, w_o: float, w_a: float,
-                  form: int) -> np.ndarray:
+                  form: int, sums: int = UNIT, steer: int = ZONES) -> np.ndarray:
     """The motion record of these parameters: a ``[1]`` array of :data:`MOTION`, built once per
-    batch (the kernels read its element 0)."""
+    batch (the kernels read its element 0). ``form``: ``ADDITIVE`` or ``PRIORITY``;
+    ``sums``: ``UNIT`` or ``PLAIN``; ``steer``: ``ZONES`` or ``LINKS``."""
+    for name, value, allowed in (("form", form, (ADDITIVE, PRIORITY)),
+                                 ("sums", sums, (UNIT, PLAIN)), ("steer", steer, (ZONES, LINKS))):
+        if int(value) not in allowed:
+            raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
     turn = float(max_turn)
     rec = np.zeros(1, MOTION)
     rec[0] = (width, height, body_r, speed, noise_sigma, turn, math.cos(turn), math.sin(turn),
-              margin, w_obstacle, r_r, r_o, r_a, w_r, w_o, w_a, int(form))
+              margin, w_obstacle, r_r, r_o, r_a, w_r, w_o, w_a, int(form), int(sums),
+              int(steer))
     return rec
 
 
@@ -76,7 +94,9 @@ def motion_of(cfg) -> np.ndarray:
                          noise_sigma=s.noise_sigma, max_turn=s.max_turn,
                          margin=cfg.wall_margin, w_obstacle=a.w_obstacle, r_r=z.r_r,
                          r_o=z.r_o, r_a=z.r_a, w_r=z.w_r, w_o=z.w_o, w_a=z.w_a,
-                         form=PRIORITY if z.swarming == "priority" else ADDITIVE)
+                         form=PRIORITY if z.swarming == "priority" else ADDITIVE,
+                         sums=PLAIN if z.zone_sums == "plain" else UNIT,
+                         steer=LINKS if z.steered_by == "links" else ZONES)
 
 
 @njit(cache=True, inline="always")
@@ -252,8 +272,10 @@ def _zone_sums_long(st, work, ix, q0, q1, n, i, rr2, ro2, ra2):
 @njit(cache=True, inline="always")
 def _swarming(st, work, ix, q0, q1, n, i, rr2, ro2, ra2, mp):
     """Agent i's swarming direction s_i: zone sums over N_i (``ix[q0:q1]``; non-member nodes
-    j >= n skipped), each zone normalised to a unit vector (zero when empty), weighted, then
-    normalised; the current heading when the sum is zero.
+    j >= n skipped), each zone normalised to a unit vector (zero when empty; ``sums ==
+    PLAIN``: the sums themselves), weighted, then normalised; the current heading when the
+    sum is zero. ``ra2`` is r_a squared, or infinite when every member steers (``steer ==
+    LINKS``: the caller's choice, so the zone sums need no branch of their own).
 
     ``st`` [N, 4] holds (x, y, hx, hy) of every agent side by side (a neighbour is one row,
     one cache line); ``work`` is scratch for :func:`_zone_sums_long`.
@@ -264,6 +286,19 @@ def _swarming(st, work, ix, q0, q1, n, i, rr2, ro2, ra2, mp):
     else:
         rx, ry, ox, oy, ax, ay, n_rep = _zone_sums_short(st, ix, q0, q1, n, i, rr2, ro2,
                                                          ra2)
+    if mp.sums == PLAIN:
+        fx = mp.w_r * rx
+        fy = mp.w_r * ry
+        if mp.form != PRIORITY or n_rep == 0:
+            fx += mp.w_o * ox
+            fy += mp.w_o * oy
+            fx += mp.w_a * ax
+            fy += mp.w_a * ay
+        sx, sy = _unit(fx, fy)
+        if sx == 0.0 and sy == 0.0:
+            sx = st[i, 2]
+            sy = st[i, 3]
+        return sx, sy
     ux, uy = _unit(rx, ry)
     fx = mp.w_r * ux
     fy = mp.w_r * uy
@@ -428,6 +463,9 @@ def advance_steered(state, graph, ftask, obstacles, keys, t, motion, mode, contr
     The swarming direction is unit(F_swarm) with F_swarm = w_r unit(F_r) + w_o unit(F_o) +
     w_a unit(F_a) (additive form) or w_r unit(F_r) alone when any neighbour is in the repulsion
     zone (``form == PRIORITY``, Couzin et al. 2002); the current heading when F_swarm is zero.
+    With ``sums == PLAIN`` the zones' sums enter unnormalised, F_swarm = w_r F_r + w_o F_o +
+    w_a F_a (w_r F_r alone under ``PRIORITY``). With ``steer == LINKS`` every member of N_i
+    at d >= r_o is in the attraction zone, beyond r_a too (docs/model.md section 4.1).
 
     Walls reflect the heading of an agent within ``margin`` that moves toward them; obstacles
     push agents within ``margin`` of their surface away from their centre. After moving, an
@@ -445,7 +483,8 @@ def advance_steered(state, graph, ftask, obstacles, keys, t, motion, mode, contr
     n = pos.shape[1]
     rr2 = mp.r_r * mp.r_r
     ro2 = mp.r_o * mp.r_o
-    ra2 = mp.r_a * mp.r_a
+    # Every member steers: the attraction zone has no outer edge (d2 < inf for every agent).
+    ra2 = math.inf if mp.steer == LINKS else mp.r_a * mp.r_a
     sigma = mp.noise_sigma
     noisy = sigma > 0.0
     st = np.empty((n, 4))

@@ -1,7 +1,8 @@
 """Compiled ``observe`` of the goal and rally tasks (docs/model.md sections 5.2, 5.3 and 6).
 
 One call per iteration for a whole batch does what the numpy hooks did in five: one hop of
-information along links (goal only), who is inside the area, the DINF bookkeeping and the
+information along links (goal only; pulled along N_i or pushed along reversed links, the
+goal's ``spread``), who is inside the area, the DINF bookkeeping and the
 first / all-informed iterations. The float arithmetic is the numpy form's, in the same order
 (libm's hypot, then ``<=``; DINF summed only where it is defined), so the results are equal to
 it bit for bit (``tests/reference/tasks_ref.py``).
@@ -15,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-__all__ = ["InformedArrays", "informed_observe", "hop", "direct_influence"]
+__all__ = ["InformedArrays", "informed_observe", "hop", "push_hop", "direct_influence"]
 
 
 class InformedArrays(NamedTuple):
@@ -65,6 +66,30 @@ def hop(indptr, indices, informed, n):
 
 
 @njit(cache=True)
+def push_hop(indptr, indices, informed, n):
+    """One hop of information along reversed links (goal's ``spread: push``, docs/model.md
+    section 5.2): every agent in N_j of an agent j informed before the hop becomes informed,
+    skipping the trials where nobody or everybody is informed. informed [B, N] bool, in place.
+    """
+    before = np.empty(n, np.bool_)
+    for b in range(informed.shape[0]):
+        n_inf = 0
+        for i in range(n):
+            before[i] = informed[b, i]
+            if before[i]:
+                n_inf += 1
+        if n_inf == 0 or n_inf == n:
+            continue
+        for j in range(n):
+            if not before[j]:
+                continue
+            for s in range(indptr[b, j], indptr[b, j + 1]):
+                i = indices[b, s]
+                if i < n:
+                    informed[b, i] = True
+
+
+@njit(cache=True)
 def direct_influence(indptr, indices, informed, n, out):
     """DINF of one iteration: :func:`swarmcomm.metrics.task.direct_influence`, the same
     fractions, with less work: a trial with no informed or no uninformed agent is NaN without
@@ -103,7 +128,7 @@ def direct_influence(indptr, indices, informed, n, out):
 
 
 @njit(cache=True)
-def informed_observe(indptr, indices, pos, point, radius, spread, t, st):
+def informed_observe(indptr, indices, pos, point, radius, spread, push, t, st):
     """The events of iteration t of goal (``spread``) or rally (not ``spread``), in place.
 
     Parameters
@@ -118,6 +143,9 @@ def informed_observe(indptr, indices, pos, point, radius, spread, t, st):
     spread : bool
         Goal: information first spreads one hop along links (:func:`hop`), and agents inside
         become informed. Rally: the informed agents stay those of the start.
+    push : bool
+        With ``spread``: the hop runs along reversed links (:func:`push_hop`, an informed j
+        informs the agents in N_j) instead of i learning from N_i.
     t : int
         The iteration.
     st : InformedArrays
@@ -127,7 +155,10 @@ def informed_observe(indptr, indices, pos, point, radius, spread, t, st):
     n_b, n = pos.shape[0], pos.shape[1]
     informed = st.informed
     if spread:
-        hop(indptr, indices, informed, n)
+        if push:
+            push_hop(indptr, indices, informed, n)
+        else:
+            hop(indptr, indices, informed, n)
     for b in range(n_b):
         px = point[b, 0]
         py = point[b, 1]
