@@ -330,3 +330,151 @@ def test_a_database_of_an_earlier_version_resumes_but_a_changed_campaign_is_refu
     changed.write_text(text.replace("fixed: {steps: 120}", "fixed: {steps: 120, w_obstacle: 2.0}"))
     with pytest.raises(ConfigError, match="w_obstacle"):
         check_same_campaign(db, load_campaign(changed))
+
+
+# ----------------------------------------------------------------------------- PR renamed
+#: Goal and rally trials whose agents reach the area (and some leave it). (No combination: one
+#: built in this process would add its columns to every database created after it, and the
+#: campaign tests compare databases written here with those a driver process writes.)
+REACH = """
+name: reach
+seed: 3
+trials: 2
+batch_size: 4
+common:
+  fixed: {N: 16, width: 400, height: 400}
+tasks:
+  rally: {steps: 120, fixed: {reach_radius: 40, p_i: 0.3}, primary: PR_end}
+  goal: {steps: 60, fixed: {N_o: 0, goal_radius: 60}}
+models: [metric, visual]
+"""
+
+
+def _trial_columns(db: Path) -> tuple[int, set[str]]:
+    import contextlib
+
+    with contextlib.closing(sqlite3.connect(f"{db.as_uri()}?mode=ro", uri=True)) as conn:
+        version = conn.execute("SELECT schema_version FROM campaign").fetchone()[0]
+        return version, {r[1] for r in conn.execute("PRAGMA table_info(trials)")}
+
+
+def _as_schema_1(src: Path, dst: Path) -> None:
+    """A copy of a database as schema 1 stored it: PR_ever (reached at least once) and PR (at
+    the end), a chosen primary PR_end named PR."""
+    import contextlib
+    import shutil
+
+    shutil.copy(src, dst)
+    with contextlib.closing(sqlite3.connect(dst)) as conn:
+        conn.execute('ALTER TABLE trials RENAME COLUMN "PR" TO "PR_ever"')
+        conn.execute('ALTER TABLE trials RENAME COLUMN "PR_end" TO "PR"')
+        definition = json.loads(conn.execute("SELECT definition FROM campaign").fetchone()[0])
+        definition["tasks"]["rally"]["primary"] = "PR"
+        conn.execute("UPDATE campaign SET schema_version = 1, definition = ?",
+                     (json.dumps(definition),))
+        conn.commit()
+
+
+def test_a_database_of_schema_1_is_read_renamed_and_resumed_under_its_own_names(tmp_path,
+                                                                                capsys):
+    from swarmcomm.analysis.provenance import from_database, provenance_lines
+    from swarmcomm.campaign.store import SCHEMA_VERSION
+
+    campaign = load_campaign(write_campaign(tmp_path, REACH, "reach.yaml"))
+    new = tmp_path / "new.sqlite"
+    assert run_campaign(campaign, new, workers=0).done == 8
+    version, columns = _trial_columns(new)
+    assert version == SCHEMA_VERSION == 2
+    assert {"PR", "PR_end"} <= columns
+    assert not any(c.endswith("PR_ever") for c in columns)
+    assert read_campaign(new).renamed == {}
+    expected = load_results(new)
+    rally = expected[expected["task"] == "rally"]
+    assert (rally["PR"] > rally["PR_end"]).any()  # the two counts differ: a swap would show
+    assert (rally["PR"] >= rally["PR_end"]).all()
+    goal = expected[expected["task"] == "goal"]
+    assert (goal["PR"] >= goal["PR_end"]).all() and goal["PR"].notna().all()
+
+    old = tmp_path / "old.sqlite"
+    _as_schema_1(new, old)
+    stored = read_campaign(old)
+    assert stored.schema_version == 1
+    assert stored.renamed == {"PR_ever": "PR", "PR": "PR_end"}
+    assert stored.definition["tasks"]["rally"]["primary"] == "PR_end"
+    pd.testing.assert_frame_equal(load_results(old), expected)
+
+    # status says it once, on its output; export once, on stderr, its data as the new one's
+    assert main(["campaign", "status", str(old)]) == 0
+    notes = [line for line in capsys.readouterr().out.splitlines() if "names PR" in line]
+    assert len(notes) == 1 and notes[0].startswith(
+        "note: this database (schema 1) names PR as before PR counted every agent that reached "
+        "the area: its columns are read as PR_ever as PR, PR as PR_end (PR: agents that "
+        "reached the area at least once")
+    assert main(["campaign", "status", str(new)]) == 0
+    assert "names PR" not in capsys.readouterr().out
+    for db in (old, new):
+        assert main(["export", str(db), "--out", str(tmp_path / f"{db.stem}.csv")]) == 0
+        captured = capsys.readouterr()
+        assert "names PR" not in captured.out
+        assert captured.err.count("names PR") == (db == old)
+        assert len(captured.err.strip().splitlines()) == (db == old)
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "old.csv"),
+                                  pd.read_csv(tmp_path / "new.csv"))
+    import pyarrow.parquet as pq
+
+    assert main(["export", str(old), "--out", str(tmp_path / "old.parquet")]) == 0
+    meta = json.loads(pq.read_table(tmp_path / "old.parquet").schema.metadata[b"swarmcomm"])
+    assert meta["renamed_columns"] == stored.renamed
+    capsys.readouterr()
+    # the report's header states it with the campaign
+    assert from_database(old).renamed == stored.renamed
+    assert provenance_lines(from_database(old))[0].endswith(
+        " Note: the database names PR as before PR counted every agent that reached the area; "
+        "its columns are read as PR_ever as PR, PR as PR_end (PR: agents that reached the area "
+        "at least once, the study's percent reached; PR_end: agents within reach at the end; "
+        "docs/model.md section 6).")
+    assert "Note" not in provenance_lines(from_database(new))[0]
+
+    # A resume adds trials under the database's own names: no column holds two meanings.
+    with sqlite3.connect(old) as conn:
+        conn.execute("DELETE FROM trials WHERE replicate = 1")
+    conn.close()
+    assert run_campaign(campaign, old, workers=0).done == 4
+    version, columns = _trial_columns(old)
+    assert version == 1 and {"PR", "PR_ever"} <= columns
+    assert not any(c.endswith("PR_end") for c in columns)
+    pd.testing.assert_frame_equal(load_results(old).drop(columns="wall_time"),
+                                  expected.drop(columns="wall_time"))
+
+
+def test_the_stored_databases_of_schema_1_read_pr_ever_as_pr(tmp_path):
+    import shutil
+
+    for name in ("golden.sqlite", "earlier_version.sqlite"):
+        stored = read_campaign(GOLDEN.with_name(name))
+        assert stored.schema_version == 1
+        assert stored.renamed == {"PR_ever": "PR", "PR": "PR_end"}
+        frame = load_results(GOLDEN.with_name(name))
+        assert {"PR", "PR_end"} <= set(frame.columns) and "PR_ever" not in frame.columns
+    # A column named as today beside the one read under that name cannot be read.
+    db = tmp_path / "r.sqlite"
+    shutil.copy(GOLDEN, db)
+    with sqlite3.connect(db) as conn:
+        conn.execute('ALTER TABLE trials ADD COLUMN "PR_end" REAL')
+    conn.close()
+    with pytest.raises(ConfigError, match="has a column PR_end beside PR, which a database of "
+                                          "schema 1 names what is now PR_end"):
+        load_results(db)
+
+
+def test_a_combination_s_columns_of_schema_1_are_renamed_under_their_prefix(tmp_path):
+    from swarmcomm.campaign.store import _renamed, _stored_as
+
+    columns = ["key", "task", "model", "n_top", "N", "replicate", "seed", "status", "wall_time",
+               "error", "goal.PR", "goal.PR_ever", "goal.L", "avoid.CAUGHT", "PR", "PR_ever", "D"]
+    assert _renamed(tmp_path, 1, columns, ["N"]) == {
+        "PR_ever": "PR", "PR": "PR_end", "goal.PR_ever": "goal.PR", "goal.PR": "goal.PR_end"}
+    assert _renamed(tmp_path, 2, columns, ["N"]) == {}
+    # a resumed database of schema 1 stores a trial's metrics under its own names
+    assert [_stored_as(m) for m in ("goal.PR", "goal.PR_end", "PR", "PR_end", "goal.L")] == [
+        "goal.PR_ever", "goal.PR", "PR_ever", "PR", "goal.L"]

@@ -188,14 +188,20 @@ def test_a_missing_runs_table_and_a_newer_schema(tmp_path, capsys):
         conn.commit()
     assert main(["campaign", "status", str(db)]) == 2
     assert PREFIX + "its runs table is missing" in capsys.readouterr().err
-    damage(db, "campaign", "schema_version", 2, "1")
+    damage(db, "campaign", "schema_version", 3, "1")
     assert main(["campaign", "status", str(db)]) == 2
-    assert "has database schema 2; this swarmcomm reads schema 1" in capsys.readouterr().err
+    assert "has database schema 3; this swarmcomm reads schema 2 and earlier ones" in \
+        capsys.readouterr().err
+    damage(db, "campaign", "schema_version", 0, "1")
+    assert main(["campaign", "status", str(db)]) == 2
+    assert "campaign.schema_version holds the integer 0 (expected a schema from 1 to 2)" in \
+        capsys.readouterr().err
 
 
 def test_a_replicate_count_made_smaller_is_damage(tiny, tmp_path, capsys):
     db = tmp_path / "r.sqlite"
     run_campaign(load_campaign(tiny), db, workers=0)
+    capsys.readouterr()  # the run's own output (a first compile says so on stderr)
     with contextlib.closing(sqlite3.connect(db)) as conn:
         conn.execute("UPDATE campaign SET trials = 2")
         conn.commit()

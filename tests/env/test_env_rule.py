@@ -114,8 +114,8 @@ def test_returns_are_the_metrics_increments():
                                                     "goal_radius": 100.0, "width": 400.0,
                                                     "height": 400.0}, seed=1)
     pr0 = 100 * within(first["pos"], ts.goal, ts.radius).mean()
-    assert m["PR"][0] > pr0
-    assert ret == pytest.approx(m["PR"][0] - pr0)
+    assert m["PR_end"][0] > pr0
+    assert ret == pytest.approx(m["PR_end"][0] - pr0)
     ret, m, first, _ = _episode("targets", "metric", {"N_t": 30, "N_o": 0, "width": 300.0,
                                                       "height": 300.0})
     assert m["PF"][0] > 0

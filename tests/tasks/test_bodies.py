@@ -103,13 +103,13 @@ def test_follow_leader_starts_anywhere_free():
     assert np.median(dist) > 250 and (dist > 400).any()
 
 
-def test_pr_ever_is_at_least_pr():
+def test_pr_is_at_least_pr_end():
     for task in ("goal", "rally"):
         cfg = make_config(task, model="topological", N=60, steps=400, N_o=0) if task == "goal" \
             else make_config(task, model="topological", N=60, steps=400)
         for r in simulate_batch(cfg, list(range(6))):
-            assert r.metrics["PR_ever"] >= r.metrics["PR"]
-            assert 0 <= r.metrics["PR_ever"] <= 100
+            assert r.metrics["PR"] >= r.metrics["PR_end"]
+            assert 0 <= r.metrics["PR"] <= 100
 
 
 def test_follow_inf_is_not_always_one():

@@ -81,6 +81,10 @@ def test_metrics_are_prefixed_and_the_common_ones_recorded_once():
     assert spec.primary == "goal.PR" and get_task("avoid+goal").primary == "D"
     assert spec.default_steps == get_task("goal").default_steps
     assert "goal.PR" in metric_catalog() and metric_catalog()["goal.PR"].higher_is_better
+    # a component's declaration is kept whole: its censored times stay times (docs/model.md 7.1)
+    for name in ("goal.L", "avoid.TCAP"):
+        assert metric_catalog()[name].censored, name
+    assert not metric_catalog()["goal.PR"].censored
 
 
 @dataclass(kw_only=True)

@@ -10,7 +10,7 @@ from swarmcomm.tasks import get_task
 from swarmcomm.tasks import names as task_names
 
 EXPECTED = {
-    "targets": {"PF"}, "goal": {"PR", "PR_ever", "L", "DINF"}, "rally": {"PR", "PR_ever", "DINF"},
+    "targets": {"PF"}, "goal": {"PR", "PR_end", "L", "DINF"}, "rally": {"PR", "PR_end", "DINF"},
     "disperse": set(), "avoid": {"CAUGHT"}, "follow": {"ASTK", "SSTK", "INF"}, "flock": set(),
 }
 COMMON = {"NCC", "SCC", "I", "D", "POL", "MIL", "DEG", "OVL"}
@@ -60,7 +60,7 @@ def test_latency_zero_and_pr_100_when_everyone_starts_in_the_goal():
     r = simulate("goal", model="metric", seed=1, N=30, steps=30, N_o=0, goal_radius=3000.0,
                  goal_distance=0.01)
     assert r.metrics["L"] == 0
-    assert r.metrics["PR"] == 100.0
+    assert r.metrics["PR"] == r.metrics["PR_end"] == 100.0
 
 
 def test_information_spreads_one_hop_per_iteration():

@@ -2,7 +2,8 @@
 
 :func:`from_database` gathers it from a results database; :func:`write_provenance` puts it in
 the report folder (``provenance/campaign.yaml``, ``runs.csv``, ``versions.json``), and
-:func:`provenance_lines` states it in the report's header, in three lines.
+:func:`provenance_lines` states it in the report's header, in three lines (the first also
+says how the columns of a database that names metrics as an earlier schema did are read).
 """
 
 from __future__ import annotations
@@ -22,12 +23,16 @@ __all__ = ["Provenance", "from_database", "write_provenance", "provenance_lines"
 @dataclass(frozen=True)
 class Provenance:
     """The campaign definition (None for a bare results table), its database, its runs and
-    the versions of this analysis."""
+    the versions of this analysis; ``renamed``: each metric column that the database names
+    otherwise than this version -> the name it is read as (a database of schema 1:
+    ``PR_ever`` -> ``PR``, ``PR`` -> ``PR_end``,
+    :attr:`swarmcomm.campaign.store.StoredCampaign.renamed`; empty when it names them alike)."""
 
     definition: dict[str, Any] | None = None
     database: str | None = None
     runs: pd.DataFrame = field(default_factory=pd.DataFrame)
     analysis: dict[str, str] = field(default_factory=versions)
+    renamed: dict[str, str] = field(default_factory=dict)
 
 
 def from_database(db_path: str | Path) -> Provenance:
@@ -36,7 +41,9 @@ def from_database(db_path: str | Path) -> Provenance:
 
     stored = read_campaign(db_path)
     definition = dict(stored.definition, seed=stored.seed, name=stored.name)
-    return Provenance(definition, str(Path(db_path).resolve()), run_history(db_path))
+    # (a stand-in for the store, as the analysis tests use, may lack ``renamed``)
+    return Provenance(definition, str(Path(db_path).resolve()), run_history(db_path),
+                      renamed=dict(getattr(stored, "renamed", {})))
 
 
 def write_provenance(folder: Path, prov: Provenance) -> None:
@@ -65,6 +72,12 @@ def provenance_lines(prov: Provenance) -> list[str]:
     d = prov.definition
     campaign = (f"Campaign: {d.get('name')} (seed {d.get('seed')}, {d.get('trials')} trials "
                 f"per cell; definition in provenance/campaign.yaml), database {prov.database}.")
+    if prov.renamed:
+        pairs = ", ".join(f"{old} as {new}" for old, new in prov.renamed.items())
+        campaign += (" Note: the database names PR as before PR counted every agent that "
+                     f"reached the area; its columns are read as {pairs} (PR: agents that "
+                     "reached the area at least once, the study's percent reached; PR_end: "
+                     "agents within reach at the end; docs/model.md section 6).")
     runs = prov.runs
     if len(runs):
         codes = sorted({c for c in runs["code"].fillna("") if c}) or ["not recorded"]

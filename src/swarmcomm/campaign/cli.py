@@ -153,12 +153,16 @@ def cmd_status(args: argparse.Namespace) -> int:
         campaign_status,
         failed_trials,
         read_campaign,
+        renamed_notice,
         run_history,
     )
 
     db = db_of(args)
     stored = read_campaign(db)
     status = campaign_status(db)
+    console = _console()
+    if notice := renamed_notice(stored):  # a database of schema 1 (store.RENAMED_METRICS)
+        console.print(f"note: {notice}", markup=False)
     table = Table(title=f"campaign {stored.name} (seed {stored.seed}, {stored.trials} trials "
                         f"per cell, swarmcomm {stored.version}, started {stored.started})")
     table.add_column("task")
@@ -170,7 +174,6 @@ def cmd_status(args: argparse.Namespace) -> int:
     total = status.sum()
     table.add_row("total", *(_count(int(total[c])) for c in ("trials", "done", "failed",
                                                              "remaining")), style="bold")
-    console = _console()
     console.print(table)
     runs = Table(title="runs (code: the fingerprint of the code that computed the results)")
     for col in ("run", "started", "finished", "swarmcomm", "code", "backend", "done", "failed"):
@@ -192,10 +195,18 @@ def cmd_status(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     """Write one row per trial (the columns of ``load_results``, then ``config``: the cell's
     full configuration as JSON) as CSV or Parquet; Parquet also carries the campaign
-    definition, the run history and the versions in its metadata."""
+    definition, the run history and the versions in its metadata (and ``renamed_columns``
+    for a database of schema 1, whose columns are written under today's names, said once on
+    stderr: :data:`swarmcomm.campaign.store.RENAMED_METRICS`)."""
     import json
 
-    from swarmcomm.campaign.store import cell_configs, load_results, read_campaign, run_history
+    from swarmcomm.campaign.store import (
+        cell_configs,
+        load_results,
+        read_campaign,
+        renamed_notice,
+        run_history,
+    )
     from swarmcomm.provenance import versions
 
     db = db_of(args)
@@ -205,6 +216,9 @@ def cmd_export(args: argparse.Namespace) -> int:
     if fmt is None:
         raise ConfigError(f"cannot tell the format of {out}: give --format csv or parquet",
                           field="format")
+    stored = read_campaign(db)
+    if notice := renamed_notice(stored):  # on stderr: the data's output stays as it is
+        _console(stderr=True).print(f"note: {notice}", markup=False)
     if args.series:
         from swarmcomm.campaign.store import load_series
 
@@ -220,11 +234,11 @@ def cmd_export(args: argparse.Namespace) -> int:
             import pyarrow as pa
             import pyarrow.parquet as pq
 
-            stored = read_campaign(db)
             table = pa.Table.from_pandas(frame, preserve_index=False)
             meta = {"campaign": stored.definition, "seed": stored.seed,
                     "runs": json.loads(run_history(db).to_json(orient="records")),
-                    "exported_by": versions()}
+                    "exported_by": versions(),
+                    **({"renamed_columns": stored.renamed} if stored.renamed else {})}
             table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                    b"swarmcomm": json.dumps(meta).encode()})
             pq.write_table(table, tmp)
@@ -287,7 +301,9 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
     export = subparsers.add_parser(
         "export", allow_abbrev=False, help="results as CSV or Parquet, one row per trial",
         description="Write one row per trial: key, task, model, n_top, the factors, replicate, "
-                    "seed, status, wall_time, error and every metric.")
+                    "seed, status, wall_time, error and every metric (by today's name: a database "
+                    "written before PR counted every agent that reached the area has its "
+                    "PR_ever and PR written as PR and PR_end).")
     add_db(export)
     export.add_argument("--format", choices=("csv", "parquet"), default=None,
                         help="default: from the extension of --out")

@@ -1,6 +1,6 @@
 """The results database of a campaign: one SQLite file, written only by the driver.
 
-One concern in about 1100 lines: the schema, and writing and reading it (trials, runs, the
+One concern in about 1250 lines: the schema, and writing and reading it (trials, runs, the
 series through their Parquet side table in :mod:`swarmcomm.campaign.series`, the integrity,
 validation and read-only checks), which a split would leave sharing every helper.
 
@@ -19,6 +19,13 @@ Tables
     metric as a column. A failed trial is replaced when it is retried.
 ``runs``
     One row per invocation of the driver (start, end, backend, workers, trials done).
+
+Schema versions: 2 names the study's percent reached (the agents that reached the goal or
+rally area at least once) ``PR`` and the end state ``PR_end``; 1 named them ``PR_ever`` and
+``PR``. A database of schema 1 is read with its columns under the names of today
+(:data:`RENAMED_METRICS`, :attr:`StoredCampaign.renamed`) and resumed under its own
+(:class:`ResultStore` writes a new trial's ``PR`` to its ``PR_ever`` column), so no column ever
+holds two meanings and the file is never rewritten.
 
 The database is in WAL mode and every write is one transaction (the campaign's creation, each
 batch of results), so a process killed at any moment leaves a consistent file: a batch is in
@@ -45,7 +52,7 @@ import os
 import sqlite3
 import zlib
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -68,6 +75,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "SCHEMA_VERSION",
+    "RENAMED_METRICS",
+    "renamed_notice",
     "TrialOutcome",
     "StoredCampaign",
     "ResultStore",
@@ -82,7 +91,16 @@ __all__ = [
     "rerun",
 ]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+
+#: Metrics that a database of schema 1 stored under another name (its name -> today's), the
+#: same under a combination's prefix (``goal.PR_ever`` -> ``goal.PR``): there ``PR`` counted
+#: the agents within reach at the end, today's ``PR_end``, and ``PR_ever`` the agents that were
+#: within reach at least once, today's ``PR`` (the study's percent reached, docs/model.md
+#: section 6).
+RENAMED_METRICS: dict[str, str] = {"PR_ever": "PR", "PR": "PR_end"}
+#: The last schema that used the names of :data:`RENAMED_METRICS`'s keys.
+_OLD_NAMES_UNTIL = 1
 
 #: Leading columns of a results table, before the factors.
 HEAD_COLUMNS = ("key", "task", "model", "n_top")
@@ -122,7 +140,13 @@ class TrialOutcome:
 
 @dataclass(frozen=True)
 class StoredCampaign:
-    """The ``campaign`` row of a results database."""
+    """The ``campaign`` row of a results database.
+
+    ``renamed`` maps each metric column that the database names otherwise than this version
+    to the name it is read as (empty for a database of the current schema): a database of
+    schema 1 stores ``PR_ever`` and ``PR``, read as ``PR`` and ``PR_end``
+    (:data:`RENAMED_METRICS`). ``definition`` names a chosen primary metric by today's name.
+    """
 
     name: str
     seed: int
@@ -133,6 +157,39 @@ class StoredCampaign:
     version: str
     started: str
     schema_version: int
+    renamed: dict[str, str] = field(default_factory=dict)
+
+
+def _old_naming(schema_version: int) -> bool:
+    """Whether a database of this schema names metrics as :data:`RENAMED_METRICS`'s keys."""
+    return schema_version <= _OLD_NAMES_UNTIL
+
+
+def _today(name: str) -> str | None:
+    """The name of today of a metric stored as ``name`` under the old naming, or None when
+    it is unchanged (``goal.PR_ever`` -> ``goal.PR``)."""
+    prefix, dot, base = name.rpartition(".")
+    return f"{prefix}{dot}{RENAMED_METRICS[base]}" if base in RENAMED_METRICS else None
+
+
+def _stored_as(name: str) -> str:
+    """The column under the old naming of a metric named ``name`` today (the inverse of
+    :func:`_today`; ``goal.PR`` -> ``goal.PR_ever``)."""
+    prefix, dot, base = name.rpartition(".")
+    old = {new: old for old, new in RENAMED_METRICS.items()}
+    return f"{prefix}{dot}{old[base]}" if base in old else name
+
+
+def renamed_notice(stored: StoredCampaign) -> str:
+    """One sentence saying that a database names PR as before the study's definition was
+    adopted and how its columns are read; empty when it names them as this version does."""
+    if not stored.renamed:
+        return ""
+    pairs = ", ".join(f"{old} as {new}" for old, new in stored.renamed.items())
+    return (f"this database (schema {stored.schema_version}) names PR as before PR counted every "
+            f"agent that reached the area: its columns are read as {pairs} (PR: agents that "
+            "reached the area at least once, the study's percent reached; PR_end: agents "
+            "within reach at the end; docs/model.md section 6)")
 
 
 #: Per-iteration series as databases before the Parquet side table stored them (read only):
@@ -660,7 +717,7 @@ def validate(conn: sqlite3.Connection, p: PathLike) -> StoredCampaign:
         version = conn.execute("SELECT schema_version FROM campaign").fetchone()[0]
         if isinstance(version, int) and version > SCHEMA_VERSION:
             raise ConfigError(f"{p} has database schema {version}; this swarmcomm reads "
-                              f"schema {SCHEMA_VERSION}", field="db")
+                              f"schema {SCHEMA_VERSION} and earlier ones", field="db")
     kinds: dict[str, dict[str, str]] = {}
     for table, have in columns.items():
         kinds[table] = {}
@@ -670,7 +727,8 @@ def validate(conn: sqlite3.Connection, p: PathLike) -> StoredCampaign:
             elif (table, column) not in _OPTIONAL:
                 raise _damaged(p, f"the {table} table has no column {column}")
     _first_bad(conn, p, "campaign", kinds["campaign"], [
-        ("t.id != 1", "id", "1"), ("t.schema_version != 1", "schema_version", str(SCHEMA_VERSION)),
+        ("t.id != 1", "id", "1"), ("t.schema_version < 1", "schema_version",
+                                          f"a schema from 1 to {SCHEMA_VERSION}"),
         ("t.seed < 0", "seed", "a seed >= 0"), ("t.trials < 1", "trials", "at least 1")])
     row = conn.execute("SELECT name, seed, trials, fingerprint, definition, factor_columns, "
                        "version, started, schema_version FROM campaign").fetchone()
@@ -705,8 +763,41 @@ def validate(conn: sqlite3.Connection, p: PathLike) -> StoredCampaign:
     _first_bad(conn, p, "runs", kinds["runs"])
     if "series" in kinds:
         _first_bad(conn, p, "series", kinds["series"])
+    renamed = _renamed(p, row[8], columns["trials"], factors)
+    if _old_naming(row[8]):
+        definition = _renamed_primaries(definition)
     return StoredCampaign(row[0], row[1], row[2], row[3], definition, factors, row[6], row[7],
-                          row[8])
+                          row[8], renamed)
+
+
+def _renamed(p: PathLike, version: int, columns: list[str], factors: list[str]) -> dict[str, str]:
+    """The metric columns of the trials table named otherwise than today, each -> the name it
+    is read as (:data:`RENAMED_METRICS`), in the order PR_ever, PR of each prefix."""
+    if not _old_naming(version):
+        return {}
+    fixed = {*HEAD_COLUMNS, *TRIAL_COLUMNS, *factors, "cell"}
+    metrics = [c for c in columns if c not in fixed]
+    order = list(RENAMED_METRICS)
+    found = sorted((c for c in metrics if _today(c) is not None),
+                   key=lambda c: (c.rpartition(".")[0], order.index(c.rpartition(".")[2])))
+    out = {c: str(_today(c)) for c in found}
+    for old, new in out.items():
+        if new in metrics and new not in out:  # the two names would be one column
+            raise ConfigError(f"{p} (schema {version}) has a column {new} beside {old}, which "
+                              f"a database of schema {version} names what is now {new}: it "
+                              "cannot be read unambiguously", field="db")
+    return out
+
+
+def _renamed_primaries(definition: dict[str, Any]) -> dict[str, Any]:
+    """The stored definition with each chosen primary metric under today's name."""
+    tasks = definition.get("tasks", {})
+    new = {}
+    for task, entry in tasks.items():
+        primary = (entry or {}).get("primary")
+        today = _today(primary) if primary is not None else None
+        new[task] = dict(entry, primary=today) if today is not None else entry
+    return dict(definition, tasks=new) if new != tasks else definition
 
 
 def read_campaign(db_path: PathLike) -> StoredCampaign:
@@ -749,7 +840,9 @@ def load_results(db_path: PathLike) -> pd.DataFrame:
         Columns ``key, task, model, n_top`` (NaN unless topological), every factor under its
         configuration name (relative factors also as ``NAME_ratio``; NaN where a task lacks
         it), ``replicate, seed, status, wall_time, error``, then every metric under its
-        name (NaN where a task does not record it, and for failed trials).
+        name of today (a database of schema 1's ``PR_ever`` and ``PR`` as ``PR`` and
+        ``PR_end``, :attr:`StoredCampaign.renamed`; NaN where a task does not record it, and
+        for failed trials).
 
     Raises
     ------
@@ -762,6 +855,7 @@ def load_results(db_path: PathLike) -> pd.DataFrame:
         frame = pd.read_sql_query(
             "SELECT t.* FROM trials t JOIN cells c ON t.cell = c.cell "
             "ORDER BY c.idx, t.replicate", conn)
+    frame = frame.rename(columns=stored.renamed)  # a database of schema 1: today's names
     known = set(HEAD_COLUMNS) | set(TRIAL_COLUMNS) | set(stored.factor_columns) | {"cell"}
     spec = _metric_names()
     metrics = [m for m in spec if m in frame.columns]
@@ -983,6 +1077,9 @@ class ResultStore:
     campaign : Campaign
         The campaign; an existing database must hold the same one
         (:func:`check_same_campaign`), and its replicate count is raised to the campaign's.
+        A database of schema 1 is resumed under its own names: a trial's ``PR`` goes to its
+        ``PR_ever`` column and ``PR_end`` to its ``PR`` (:data:`RENAMED_METRICS`), which
+        every reader renames back.
     """
 
     def __init__(self, path: PathLike, campaign: Campaign):
@@ -997,6 +1094,8 @@ class ResultStore:
                               "writes to it; status, export and analyze can read it", field="db")
         check_series_folder(self.path, stored)
         self.resumed_from = stored.version if stored is not None else None
+        #: Whether the database names metrics as schema 1 did (its columns are written so).
+        self.old_naming = stored is not None and _old_naming(stored.schema_version)
         self.conn = sqlite3.connect(self.path, timeout=60, isolation_level=None)
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
@@ -1091,7 +1190,7 @@ class ResultStore:
                   for name, values in o.series.items()]
         if series:  # written whole before the rows: a committed trial always has its series
             write_part(side_folder(self.path), series)
-        new = sorted({m for o in outcomes for m in o.metrics} - self._columns)
+        new = sorted({self._column(m) for o in outcomes for m in o.metrics} - self._columns)
         _check_column_names(new, taken=self._columns)
         with self.transaction() as conn:
             for name in new:
@@ -1112,8 +1211,12 @@ class ResultStore:
         row.update(replicate=trial.replicate, seed=trial.seed, status=outcome.status,
                    wall_time=outcome.wall_time, error=outcome.error)
         for name, value in outcome.metrics.items():
-            row[name] = None if math.isnan(value) else float(value)
+            row[self._column(name)] = None if math.isnan(value) else float(value)
         return row
+
+    def _column(self, metric: str) -> str:
+        """The column of a metric in this database (its own name but under schema 1's naming)."""
+        return _stored_as(metric) if self.old_naming else metric
 
     def checkpoint(self) -> None:
         """Copy every committed transaction from the write-ahead log into the database file

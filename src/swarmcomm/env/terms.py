@@ -133,10 +133,12 @@ class _PointTerms(Terms):
     """A point known to the informed agents (goal, rally). Observation: informed (0 / 1) and
     the unit direction to the point when informed (zero otherwise). Reward: 100 x (in_i(t+1)
     - in_i(t)), in_i whether agent i is within the reach radius: the return's mean over
-    agents is PR less PR at t = 0."""
+    agents is PR_end less PR_end at t = 0 (the end-state count, a potential of the state; PR,
+    every agent that reached the area, depends on the whole trial: docs/model.md section
+    11.4)."""
 
     names = ("informed", "point_x", "point_y")
-    metric = "PR"
+    metric = "PR_end"
 
     def _point(self, ts) -> np.ndarray:
         raise NotImplementedError

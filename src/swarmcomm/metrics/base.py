@@ -47,6 +47,10 @@ class Metric:
     title : str
         Its full name in a few words (``"agents within reach"``), for figure axes; the name
         when empty.
+    censored : bool
+        A time to an event that is set to the trial length (``steps``, iterations) when the
+        event never happens: right-censored there. The analysis treats it as a time
+        (Kaplan-Meier, log-rank), never with an ANOVA (docs/model.md section 7.1).
     """
 
     name: str
@@ -55,6 +59,7 @@ class Metric:
     higher_is_better: bool | None = None
     diagnostic: bool = False
     title: str = ""
+    censored: bool = False
 
     @property
     def label(self) -> str:
@@ -93,7 +98,7 @@ class TrialMetric:
 
     Attributes
     ----------
-    name, definition, unit, higher_is_better, title
+    name, definition, unit, higher_is_better, title, censored
         The declaration (see :class:`Metric`).
     tasks : tuple of str
         The tasks it is recorded for; empty: every task.
@@ -104,13 +109,14 @@ class TrialMetric:
     unit: ClassVar[str] = ""
     higher_is_better: ClassVar[bool | None] = None
     title: ClassVar[str] = ""
+    censored: ClassVar[bool] = False
     tasks: ClassVar[tuple[str, ...]] = ()
 
     @property
     def declaration(self) -> Metric:
         """The metric as the catalogue lists it."""
         return Metric(self.name, self.definition, self.unit, self.higher_is_better,
-                      title=self.title)
+                      title=self.title, censored=self.censored)
 
     def applies_to(self, task: str) -> bool:
         """Whether trials of ``task`` record this metric."""

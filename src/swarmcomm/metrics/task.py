@@ -13,11 +13,19 @@ from swarmcomm.kernels.pull import within_batch
 from swarmcomm.metrics.base import Metric
 
 #: Metrics shared by several tasks (each task lists the ones it records in ``Task.metrics``).
-PR = Metric("PR", "percent of agents within the reach radius of the goal / rally point at the "
-            "end", "%", True, title="agents within reach")
-PR_EVER = Metric("PR_ever", "percent of agents that were within the reach radius of the goal / "
-                 "rally point at least once", "%", True,
-                 title="agents ever within reach")
+#: PR, the study's percent reached: "the fraction of the swarm that reached the goal (50 pixels
+#: around goal's center)", every agent that was within the reach radius at least once (the
+#: primary metric of goal and rally; docs/model.md sections 6 and 8).
+PR = Metric("PR", "percent of agents within the reach radius of the goal / rally point at "
+            "least once during the trial (any iteration, or the final state): the study's "
+            "percent reached", "%", True, title="agents within reach")
+#: PR_end, the final state alone, kept as a diagnostic beside PR (still compared across models:
+#: ``diagnostic`` stays False): a disk of the study's 50 px cannot hold most of a spaced swarm
+#: at one time, so it measures the area's capacity more than the task.
+PR_END = Metric("PR_end", "percent of agents within the reach radius of the goal / rally "
+                "point in the final state (a diagnostic beside PR: a 50 px disk cannot hold "
+                "most of a spaced swarm at one time)", "%", True,
+                title="agents within reach at the end")
 DINF = Metric("DINF", "fraction of uninformed agents linked (either direction) to an informed "
               "agent, averaged over iterations that have both", "fraction", True,
               title="uninformed linked to informed")
@@ -156,12 +164,13 @@ def within(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
 
 
 def percent_reached(pos: np.ndarray, point: np.ndarray, radius: float) -> np.ndarray:
-    """PR: percent of agents within ``radius`` of ``point`` [B, 2]. pos [B, N, 2] -> [B]."""
+    """PR_end: percent of agents within ``radius`` of ``point`` [B, 2] now. pos [B, N, 2] -> [B]."""
     return 100.0 * within(pos, point, radius).mean(axis=1)
 
 
 def percent_ever(ever: np.ndarray) -> np.ndarray:
-    """PR_ever: percent of agents that were ever within the reach radius. ever [B, N] -> [B]."""
+    """PR: percent of agents that were ever within the reach radius (the iterations' events
+    and the final state). ever [B, N] bool -> [B]."""
     return 100.0 * ever.mean(axis=1)
 
 

@@ -149,7 +149,7 @@ class Avoid(Task):
         Metric("CAPTURED", "percent of agents captured: in contact with a predator's body for "
                "capture_k consecutive iterations", "%", False, title="agents captured"),
         Metric("TCAP", "iteration of the first capture (the trial length if none)",
-               "iterations", True, title="time to first capture"),
+               "iterations", True, title="time to first capture", censored=True),
         Metric("LCC", "fraction of agents in the largest connected component of the "
                "communication graph (direction ignored), averaged over the iterations with a "
                "predator in the arena", "fraction", True, title="largest component under attack"),

@@ -349,7 +349,7 @@ def combination(components: Sequence[str], name: str | None = None) -> type[Comp
                               "list its components instead", field="task")
         tasks.append(task)
     metrics = tuple(Metric(f"{c}.{m.name}", f"{c}: {m.definition}", m.unit, m.higher_is_better,
-                           m.diagnostic, title=m.title)
+                           m.diagnostic, title=m.title, censored=m.censored)
                     for c, t in zip(comps, tasks, strict=True) for m in t.metrics)
     bodied = [t.body_name for t in tasks if type(t).bodies is not Task.bodies]
     attrs = {

@@ -1,10 +1,12 @@
 """Search for a goal (docs/model.md section 5.2): information spreads one hop per iteration along links.
 
 An agent that enters the goal area becomes informed; an agent becomes informed when any agent
-it perceives is informed. Informed agents are attracted to the goal with weight omega.
+it perceives is informed (``spread: push``: when an informed agent perceives it). Informed
+agents are attracted to the goal with weight omega.
 """
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -17,7 +19,7 @@ from swarmcomm.metrics.base import Metric
 from swarmcomm.metrics.task import (
     DINF,
     PR,
-    PR_EVER,
+    PR_END,
     direct_influence,
     latency,
     nan_mean,
@@ -46,6 +48,10 @@ class GoalParams(BaseModel):
     goal_radius: float = Field(50.0, gt=0, le=1e6, description="radius of the goal area, px (docs/model.md section 5.2)")
     goal_distance: float = Field(0.5, gt=0, le=1.0, description="minimum start-goal distance as "
                                  "a fraction of the arena's shorter side ('far from the start')")
+    spread: Literal["pull", "push"] = Field(
+        "pull", description="how information spreads, one hop per iteration: 'pull', agent i "
+        "learns from the informed agents in N_i; 'push', an informed agent j informs the "
+        "agents in N_j (along reversed links) (docs/model.md sections 5.2 and 8)")
 
 
 @dataclass(kw_only=True)
@@ -90,14 +96,15 @@ class Informed:
 
     @staticmethod
     def observe(ts: InformedState, t: int, pos: np.ndarray, graph, point: np.ndarray,
-                hop: bool) -> None:
+                hop: bool, push: bool = False) -> None:
         """The events of iteration t in one compiled call
         (:func:`swarmcomm.kernels.task_informed.informed_observe`): with ``hop`` (goal), one
-        hop of information along links and the agents inside the area informed; then ``ever``
+        hop of information along links (i from the informed in N_i; with ``push``, from an
+        informed j that has i in N_j) and the agents inside the area informed; then ``ever``
         for the agents within ``ts.radius`` of ``point`` [B, 2], and :meth:`record`'s
         bookkeeping."""
         informed_observe(graph.indptr, graph.indices, np.ascontiguousarray(pos, np.float64),
-                         point, float(ts.radius), hop, t,
+                         point, float(ts.radius), hop, push, t,
                          InformedArrays(ts.informed, ts.ever, ts.dinf_now, ts.dinf_sum,
                                         ts.dinf_n, ts.first, ts.everyone))
 
@@ -125,13 +132,14 @@ class Informed:
 @dataclass(kw_only=True)
 class GoalState(InformedState):
     """goal [B, 2] px and its radius; omega, the informed agents' pull; ever [B, N], agents
-    that were ever in the goal area."""
+    that were ever in the goal area; spread, how information hops ("pull" or "push")."""
 
     goal: np.ndarray
     radius: float
     omega: float
     steps: int
     ever: np.ndarray
+    spread: str = "pull"
 
 
 @register
@@ -140,10 +148,10 @@ class Goal(Task):
     Params = GoalParams
     default_steps = 1000
     order = 2
-    metrics = (PR, PR_EVER,
+    metrics = (PR, PR_END,
                Metric("L", "iterations from the first informed agent to all informed (trial "
                       "length if never)", "iterations", False,
-                      title="time to inform all"),
+                      title="time to inform all", censored=True),
                DINF, Metric("INFORMED", "percent of agents informed at the end", "%", True,
                                   title="agents informed"))
     primary = "PR"
@@ -178,19 +186,19 @@ class Goal(Task):
         heads = np.stack(head)
         return GoalState(pos=np.stack(pos), head=heads, obstacles=stack(obstacles, 3),
                          goal=np.array(goals, float), radius=p.goal_radius, omega=p.omega,
-                         steps=cfg.steps, ever=np.zeros(heads.shape, bool),
+                         steps=cfg.steps, ever=np.zeros(heads.shape, bool), spread=p.spread,
                          **Informed.fields(np.zeros(heads.shape, bool)))
 
     def observe(self, ts, t, pos, head, graph):
-        Informed.observe(ts, t, pos, graph, ts.goal, hop=True)
+        Informed.observe(ts, t, pos, graph, ts.goal, hop=True, push=ts.spread == "push")
 
     def force(self, ts, pos, head, graph):
         return Informed.force(ts, pos, ts.goal)
 
     def finish(self, ts, pos, head):
         return {
-            "PR": percent_reached(pos, ts.goal, ts.radius),
-            "PR_ever": percent_ever(ts.ever | within(pos, ts.goal, ts.radius)),
+            "PR": percent_ever(ts.ever | within(pos, ts.goal, ts.radius)),
+            "PR_end": percent_reached(pos, ts.goal, ts.radius),
             "L": latency(ts.first, ts.everyone, ts.steps),
             "DINF": nan_mean(ts.dinf_sum, ts.dinf_n),
             "INFORMED": 100.0 * ts.informed.mean(axis=1),

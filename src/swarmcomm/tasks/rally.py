@@ -15,7 +15,7 @@ from swarmcomm.glyphs import RALLY
 from swarmcomm.metrics.task import (
     DINF,
     PR,
-    PR_EVER,
+    PR_END,
     nan_mean,
     percent_ever,
     percent_reached,
@@ -41,8 +41,8 @@ class RallyParams(BaseModel):
                        "middle of {8, 16, 24} %)")
     g: int = Field(1, ge=1, le=100_000, description="number of start groups, at most N and as many as fit the arena (docs/model.md section 7: {1, 2, 4})")
     omega: float = Field(0.5, ge=0, le=1e6, description="weight of the pull toward the rally point")
-    reach_radius: float = Field(50.0, gt=0, le=1e6, description="PR counts agents this close to the "
-                                "rally point, px (docs/model.md section 5.3)")
+    reach_radius: float = Field(50.0, gt=0, le=1e6, description="PR and PR_end count agents this "
+                                "close to the rally point, px (docs/model.md section 5.3)")
     rally_distance: float = Field(0.35, gt=0, le=1.0, description="minimum distance of the rally "
                                   "point from the groups' centre, fraction of the shorter side")
 
@@ -64,7 +64,7 @@ class Rally(Task):
     Params = RallyParams
     default_steps = 750
     order = 3
-    metrics = (PR, PR_EVER, DINF)
+    metrics = (PR, PR_END, DINF)
     primary = "PR"
     description = "rally at a point known to a few"
     sheet_steps = 300
@@ -124,8 +124,8 @@ class Rally(Task):
         return Informed.force(ts, pos, ts.point)
 
     def finish(self, ts, pos, head):
-        return {"PR": percent_reached(pos, ts.point, ts.radius),
-                "PR_ever": percent_ever(ts.ever | within(pos, ts.point, ts.radius)),
+        return {"PR": percent_ever(ts.ever | within(pos, ts.point, ts.radius)),
+                "PR_end": percent_reached(pos, ts.point, ts.radius),
                 "DINF": nan_mean(ts.dinf_sum, ts.dinf_n)}
 
     def glyphs(self, snap, config):
