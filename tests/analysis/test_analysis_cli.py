@@ -37,6 +37,7 @@ def fake_store(monkeypatch, campaign_factory):
 
     module = types.ModuleType("swarmcomm.campaign.store")
     module.load_results = load_results
+    module.cell_configs = lambda db_path: {}  # where the trial lengths (steps) come from
     # What the report's provenance reads from a database.
     module.read_campaign = lambda db_path: types.SimpleNamespace(
         definition={"trials": 1}, seed=4, name="fake")

@@ -111,7 +111,9 @@ def drawn(campaign_factory, tmp_path_factory):
 
 def test_report_renders_with_nontrivial_figures(drawn):
     frame, out, tables = drawn
-    assert set(tables["figures"]["kind"]) == {"box", "effects", "sweep"}
+    # goal's L is a censored time: Kaplan-Meier curves instead of box plots
+    assert set(tables["figures"]["kind"]) == {"box", "effects", "sweep", "kaplan-meier"}
+    assert not (tables["figures"].query("kind == 'box'")["metric"] == "L").any()
     assert (frame["status"] != "done").any()
     md = (out / "report.md").read_text()
     html = (out / "report.html").read_text()
@@ -174,7 +176,7 @@ def test_reference_values_beside_ours(campaign_factory, tmp_path):
     assert d.loc["visual", "ref_mean"] == 90.0 and math.isnan(d.loc["visual", "ref_sd"])
     assert math.isnan(d.loc["delaunay", "ref_mean"])
     md = (tmp_path / "out" / "report.md").read_text()
-    assert "reference mean (SD)" in md and "81.5 (4.25)" in md and "90 (NaN)" in md
+    assert "reference mean (SD)" in md and "81.5 (4.25)" in md and "90 (\u2013)" in md
 
 
 @pytest.mark.parametrize("content, match", [

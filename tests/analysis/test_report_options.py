@@ -18,6 +18,7 @@ import pytest
 from swarmcomm.analysis import analyze, analyze_frame
 from swarmcomm.analysis.nonparametric import dunn, kruskal_wallis
 from swarmcomm.analysis.posthoc import POSTHOC_METHODS, pairwise
+from swarmcomm.analysis.stats import is_censored
 from swarmcomm.campaign.store import load_results
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -132,6 +133,8 @@ def test_numbers_unchanged_by_the_library_statistics(golden_numbers):
     campaign.)"""
     _, tables = golden_numbers  # the default options; the figures do not change a number
     old = pd.read_csv(DATA / "golden_report" / "anova.csv")
+    # A censored time (L, TCAP) has no ANOVA since docs/model.md section 7.1: log-rank instead.
+    old = old[[not is_censored(m) for m in old["metric"]]]
     new = tables["anova"].merge(old, on=["task", "metric"], suffixes=("", "_old"))
     assert len(new) == len(old) == len(tables["anova"])
     for col in ("F", "p", "eta_sq", "mse"):

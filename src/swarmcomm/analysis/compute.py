@@ -4,7 +4,10 @@
 post-hoc test, the compact letters, Kruskal-Wallis and Dunn, the assumption checks, the model x
 factor two-way ANOVAs and the n_top test, the primary metric's means and intervals at every
 level of each swept parameter (:mod:`~swarmcomm.analysis.sweeps`), then the recommendation
-(:mod:`~swarmcomm.analysis.recommend`). It writes no file and composes no text: its rows go to
+(:mod:`~swarmcomm.analysis.recommend`). A metric declared censored (a time set to the trial
+length when its event never happens) gets none of these but its survival analysis instead
+(:func:`compute_survival`, :mod:`~swarmcomm.analysis.survival`: Kaplan-Meier, median times,
+log-rank tests). It writes no file and composes no text: its rows go to
 the :class:`~swarmcomm.analysis.context.Context`'s tables, and what the document needs besides
 (the compared trials, the letters) to :class:`TaskResult` and
 :class:`~swarmcomm.analysis.context.MetricResult`. :mod:`~swarmcomm.analysis.document` then
@@ -22,7 +25,7 @@ import pandas as pd
 from scipy import stats as sps
 
 from swarmcomm.analysis.assumptions import check_assumptions
-from swarmcomm.analysis.context import Context, MetricResult, significant
+from swarmcomm.analysis.context import Context, MetricResult, SurvivalResult, significant
 from swarmcomm.analysis.format import fmt, level_label
 from swarmcomm.analysis.letters import compact_letters
 from swarmcomm.analysis.nonparametric import dunn, kruskal_wallis
@@ -32,14 +35,23 @@ from swarmcomm.analysis.stats import (
     describe_by_model,
     detect_factors,
     higher_is_better,
+    is_censored,
     one_way_anova,
     ordered_tasks,
     primary_metrics,
     two_way_anova,
 )
+from swarmcomm.analysis.survival import (
+    TRIAL_LENGTH,
+    events_observed,
+    kaplan_meier,
+    logrank,
+    pairwise_logrank,
+    survival_by_group,
+)
 from swarmcomm.analysis.sweeps import compute_sweeps
 
-__all__ = ["TOPO", "TaskResult", "compute", "compute_task", "compute_metric"]
+__all__ = ["TOPO", "TaskResult", "compute", "compute_task", "compute_metric", "compute_survival"]
 
 TOPO = "topological"
 
@@ -143,8 +155,52 @@ def _n_top(task: str, metric: str, done: pd.DataFrame, ctx: Context) -> dict | N
     return row | {"aov": aov}
 
 
-def compute_metric(task: TaskResult, metric: str, ctx: Context) -> MetricResult | None:
-    """Every statistic of one task x metric (None when no compared trial has a value)."""
+def compute_survival(task: TaskResult, metric: str, ctx: Context) -> SurvivalResult | None:
+    """The survival analysis of one task x censored metric (None when no compared trial has a
+    value): per model the Kaplan-Meier curve, the median time with its interval and the
+    restricted mean, the log-rank test across the models and between every pair
+    (Holm-adjusted). No ANOVA, rank test or box plot: a censored time's mean is not its mean.
+
+    A time equal to the trial's length (its ``steps``) is censored there; a trial whose length
+    is unknown (no ``steps`` column) counts as an event (docs/model.md section 7.1)."""
+    sub = task.comp[task.comp[metric].notna()]
+    if sub.empty:
+        return None
+    y, g = sub[metric].to_numpy(float), sub["model"].to_numpy(str)
+    lengths = (sub[TRIAL_LENGTH].to_numpy(float) if TRIAL_LENGTH in sub.columns
+               else np.full(len(sub), np.nan))
+    observed = events_observed(y, lengths)
+    models = [m for m in ctx.models if m in set(g)]
+    summary = survival_by_group(y, observed, g, models, ctx.alpha)
+    for row in summary.to_dict("records"):
+        ctx.add("survival", {"task": task.task, "metric": metric, **row})
+    test = logrank(y, observed, g)
+    notes = []
+    if test.k < 2:
+        notes.append("a single model: nothing to compare")
+    elif test.events == 0:
+        notes.append("no event in any trial: every curve stays at 1, the test has no "
+                     "information")
+    ctx.add("logrank", {"task": task.task, "metric": metric, **test.as_dict(),
+                        "significant": significant(test.p, ctx.alpha), "note": "; ".join(notes)})
+    pairs = pairwise_logrank(y, observed, g, models)
+    pairs = pairs.assign(significant=[significant(p, ctx.alpha) for p in pairs["p_holm"]])
+    for row in pairs.to_dict("records"):
+        ctx.add("logrank_pairs", {"task": task.task, "metric": metric, **row})
+    curves = [(m, kaplan_meier(y[g == m], observed[g == m], ctx.alpha)) for m in models]
+    result = SurvivalResult(sub=sub, observed=observed, summary=summary, curves=curves,
+                            logrank=test, pairs=pairs,
+                            unknown_length=int(np.isnan(lengths).sum()))
+    ctx.survival[(task.task, metric)] = result
+    return result
+
+
+def compute_metric(task: TaskResult, metric: str, ctx: Context
+                   ) -> MetricResult | SurvivalResult | None:
+    """Every statistic of one task x metric (None when no compared trial has a value); a
+    censored metric's are those of :func:`compute_survival`."""
+    if is_censored(metric):
+        return compute_survival(task, metric, ctx)
     sub = task.comp[task.comp[metric].notna()]
     if sub.empty:
         return None
@@ -205,7 +261,8 @@ def compute_task(rows: pd.DataFrame, task: str, ctx: Context) -> TaskResult:
         for metric in metrics:
             compute_metric(result, metric, ctx)
         primary = primary_metrics(ctx.primary).get(task)
-        if primary in metrics:  # the prescriptive sweeps, of the primary metric only
+        # The prescriptive sweeps, of the primary metric only (means: not of a censored time).
+        if primary in metrics and not is_censored(primary):
             compute_sweeps(result, primary, ctx)
     return result
 

@@ -12,13 +12,15 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from swarmcomm.analysis.assumptions import Assumptions
 from swarmcomm.analysis.nonparametric import KruskalResult
 from swarmcomm.analysis.stats import OneWayResult
+from swarmcomm.analysis.survival import LogRankResult
 
-__all__ = ["TABLE_COLUMNS", "Context", "MetricResult", "significant"]
+__all__ = ["TABLE_COLUMNS", "Context", "MetricResult", "SurvivalResult", "significant"]
 
 
 #: Columns of every table :func:`~swarmcomm.analysis.report.analyze_frame` returns.
@@ -47,7 +49,14 @@ TABLE_COLUMNS: dict[str, list[str]] = {
                        "runner_up_mean", "runner_up_n", "diff", "stat", "df", "p", "omnibus_F",
                        "omnibus_p", "omnibus_significant", "significant", "rank_best",
                        "rank_runner_up", "kruskal_p", "dunn_p", "rank_significant", "agree",
-                       "note"],
+                       "best_median", "runner_up_median", "horizon", "note"],
+    "survival": ["task", "metric", "model", "n", "events", "censored", "median",
+                 "median_ci_low", "median_ci_high", "median_reached", "horizon", "rmst",
+                 "rmst_horizon"],
+    "logrank": ["task", "metric", "n", "k", "events", "stat", "df", "p", "significant",
+                "note"],
+    "logrank_pairs": ["task", "metric", "model_a", "model_b", "n_a", "n_b", "events_a",
+                      "events_b", "stat", "p", "p_holm", "significant"],
     "sweeps": ["task", "metric", "parameter", "model", "level", "n", "mean", "sd", "se", "df",
                "t", "ci_low", "ci_high", "confidence"],
     "figures": ["task", "metric", "kind", "factor", "path", "n", "left_out"],
@@ -107,6 +116,38 @@ class MetricResult:
     n_top: dict | None
 
 
+@dataclass(frozen=True)
+class SurvivalResult:
+    """The survival analysis of one task x censored metric (docs/model.md section 7.1).
+
+    Attributes
+    ----------
+    sub : pandas.DataFrame
+        The compared trials with a value of the metric.
+    observed : numpy.ndarray of bool, shape (n,)
+        Per row of ``sub``: True for an event, False for a time censored at the trial length.
+    summary : pandas.DataFrame
+        Per model (:func:`~swarmcomm.analysis.survival.survival_by_group`): trials, events, the
+        median with its interval (NaN: not reached), ``horizon`` and the restricted mean.
+    curves : list of (str, pandas.DataFrame)
+        Each model's Kaplan-Meier table (:func:`~swarmcomm.analysis.survival.kaplan_meier`).
+    logrank : LogRankResult
+        The log-rank test across the models.
+    pairs : pandas.DataFrame
+        Every pair's log-rank test, Holm-adjusted ``p_holm``.
+    unknown_length : int
+        Trials whose length (``steps``) is unknown, counted as events.
+    """
+
+    sub: pd.DataFrame
+    observed: np.ndarray
+    summary: pd.DataFrame
+    curves: list[tuple[str, pd.DataFrame]]
+    logrank: LogRankResult
+    pairs: pd.DataFrame
+    unknown_length: int
+
+
 @dataclass
 class Context:
     """Options and shared state of one analysis run."""
@@ -128,6 +169,8 @@ class Context:
     primary: dict[str, str] = field(default_factory=dict)
     rows: dict[str, list[dict]] = field(default_factory=lambda: defaultdict(list))
     results: dict[tuple[str, str], MetricResult] = field(default_factory=dict)
+    #: The censored metrics' survival analyses, by (task, metric).
+    survival: dict[tuple[str, str], SurvivalResult] = field(default_factory=dict)
 
     @property
     def shown(self) -> str:

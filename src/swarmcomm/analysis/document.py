@@ -7,7 +7,9 @@ phrases them and draws the figures they describe: per task x metric the descript
 the compact letter display, the one-way ANOVA, the post-hoc table with its intervals, the
 rank tests, the assumption checks, the two-way ANOVAs, the n_top test and the box plots; per
 task the effect-size figure and the prescriptive sweep; the recommendation and assumption
-summaries.
+summaries. A censored metric (a time set to the trial length when its event never happens)
+has its survival analysis instead: the median times, the log-rank tests and the Kaplan-Meier
+figure (:func:`survival_blocks`).
 :mod:`~swarmcomm.analysis.write` and :mod:`~swarmcomm.analysis.latex` render the blocks and
 tables.
 """
@@ -20,24 +22,27 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from swarmcomm.analysis import forest, plots, sweeps
+from swarmcomm.analysis import forest, plots, survival, sweeps
 from swarmcomm.analysis.compute import TaskResult
-from swarmcomm.analysis.context import Context, MetricResult, significant
+from swarmcomm.analysis.context import Context, MetricResult, SurvivalResult, significant
 from swarmcomm.analysis.format import (
     axis_label,
     counts_text,
+    dash_note,
     fmt,
     fmt_p,
+    fmt_time,
     level_label,
     slug,
     sorted_levels,
     table,
 )
 from swarmcomm.analysis.posthoc import POSTHOC_NAMES
+from swarmcomm.analysis.recommend import LOGRANK
 from swarmcomm.analysis.stats import OneWayResult, higher_is_better, primary_metrics
 from swarmcomm.analysis.write import Block, Figure, Heading, Para, Table, anchor
 
-__all__ = ["task_blocks", "metric_blocks", "effects_figure", "sweep_blocks",
+__all__ = ["task_blocks", "metric_blocks", "survival_blocks", "effects_figure", "sweep_blocks",
            "recommendation_blocks", "assumptions_blocks", "anova_text"]
 
 
@@ -52,18 +57,21 @@ def _verdict(p: float, alpha: float) -> str:
 
 
 def anova_text(aov: OneWayResult, alpha: float, what: str) -> str:
-    """The sentence reporting a one-way ANOVA."""
-    verdict = _verdict(aov.p, alpha) if math.isfinite(aov.F) else \
-        "undefined (fewer than two groups, no residual df or zero variance)"
+    """The sentence reporting a one-way ANOVA (its statistics named only where defined)."""
+    if not math.isfinite(aov.F):
+        eta = f", eta squared = {fmt(aov.eta_sq, 3)}" if math.isfinite(aov.eta_sq) else ""
+        return (f"One-way ANOVA of {what} ({fmt(aov.df_between)} and {fmt(aov.df_within)} df"
+                f"{eta}): F undefined (fewer than two groups, no residual df or zero "
+                "variance).")
     return (f"One-way ANOVA of {what}: F({fmt(aov.df_between)}, {fmt(aov.df_within)}) = "
             f"{fmt(aov.F)}, {_p_phrase(aov.p)}, eta squared = {fmt(aov.eta_sq, 3)}; "
-            f"{verdict}.")
+            f"{_verdict(aov.p, alpha)}.")
 
 
 # --------------------------------------------------------------------------- one metric
 
 
-def _descriptive_block(desc: pd.DataFrame, with_ref: bool) -> Block:
+def _descriptive_block(desc: pd.DataFrame, with_ref: bool) -> list[Block]:
     cells = {
         "model": desc["model"].tolist(),
         "n": [fmt(v) for v in desc["n"]],
@@ -77,7 +85,9 @@ def _descriptive_block(desc: pd.DataFrame, with_ref: bool) -> Block:
         cells["reference mean (SD)"] = [
             "" if math.isnan(m) else f"{fmt(m)} ({fmt(s)})"
             for m, s in zip(desc["ref_mean"], desc["ref_sd"], strict=True)]
-    return Table(pd.DataFrame(cells))
+    block = Table(pd.DataFrame(cells))
+    return [block, *dash_note(block, "an SD needs at least two trials"
+                              + ("; a reference without its SD" if with_ref else ""))]
 
 
 def _posthoc_blocks(res: MetricResult, ctx: Context) -> list[Block]:
@@ -95,27 +105,32 @@ def _posthoc_blocks(res: MetricResult, ctx: Context) -> list[Block]:
         ci=[f"[{fmt(lo)}, {fmt(hi)}]" for lo, hi in zip(res.pairs["ci_low"],
                                                          res.pairs["ci_high"], strict=True)])
     stat = "t" if ctx.posthoc in ("lsd", "holm") else "q"
-    return [Para(f"{name} {what[ctx.posthoc]}, {level} intervals of A - B:"),
-            table(rows, {"model_a": "model A", "model_b": "model B", "diff": "A - B",
+    block = table(rows, {"model_a": "model A", "model_b": "model B", "diff": "A - B",
                          "ci": f"{level} CI", "stat": stat, "df": "df", "p": "p", "d": "d",
-                         "significant": "significant"})]
+                         "significant": "significant"})
+    return [Para(f"{name} {what[ctx.posthoc]}, {level} intervals of A - B:"), block,
+            *dash_note(block, "no error variance within the compared models, or a model with "
+                       "a single trial")]
 
 
 def _rank_blocks(res: MetricResult, ctx: Context) -> list[Block]:
     kw = res.kruskal
-    text = "undefined (fewer than two groups or every value tied)" if not math.isfinite(kw.H) \
-        else _verdict(kw.p, ctx.alpha)
+    if not math.isfinite(kw.H):
+        return [Para(f"Non-parametric companion, Kruskal-Wallis ({fmt(kw.df)} df): H undefined "
+                     "(fewer than two groups or every value tied).")]
     blocks: list[Block] = [Para(
         f"Non-parametric companion, Kruskal-Wallis: H({fmt(kw.df)}) = {fmt(kw.H)}, "
-        f"{_p_phrase(kw.p)}, epsilon squared = {fmt(kw.epsilon_sq, 3)}; {text}.")]
+        f"{_p_phrase(kw.p)}, epsilon squared = {fmt(kw.epsilon_sq, 3)}; "
+        f"{_verdict(kw.p, ctx.alpha)}.")]
     if not significant(kw.p, ctx.alpha):
         return blocks
     rows = res.dunn.assign(significant=[significant(p, ctx.alpha) for p in res.dunn["p"]])
     how = "Holm-adjusted" if ctx.dunn_adjust else "unadjusted, protected by the Kruskal-Wallis test"
-    return blocks + [Para(f"Dunn's test of mean ranks ({how}):"),
-                     table(rows, {"model_a": "model A", "model_b": "model B",
-                                  "mean_rank_a": "mean rank A", "mean_rank_b": "mean rank B",
-                                  "p": "p", "significant": "significant"})]
+    block = table(rows, {"model_a": "model A", "model_b": "model B",
+                         "mean_rank_a": "mean rank A", "mean_rank_b": "mean rank B",
+                         "p": "p", "significant": "significant"})
+    return blocks + [Para(f"Dunn's test of mean ranks ({how}):"), block,
+                     *dash_note(block, "every value of the pair tied")]
 
 
 def _assumption_block(res: MetricResult) -> list[Block]:
@@ -136,12 +151,13 @@ def _assumption_block(res: MetricResult) -> list[Block]:
 def _two_way_blocks(res: MetricResult) -> list[Block]:
     if not res.two_way:
         return [Para("No extra factor varies in this task: no two-way ANOVA.")]
+    block = table(pd.DataFrame(res.two_way), {
+        "factor": "factor", "F_interaction": "F", "df_interaction": "df",
+        "df_resid": "df resid", "p_interaction": "p",
+        "partial_eta_sq_interaction": "partial eta sq", "p_factor": "p (factor)",
+        "note": "note"})
     return [Para("Model x factor two-way ANOVA (type II, factor categorical), interaction term:"),
-            table(pd.DataFrame(res.two_way), {
-                "factor": "factor", "F_interaction": "F", "df_interaction": "df",
-                "df_resid": "df resid", "p_interaction": "p",
-                "partial_eta_sq_interaction": "partial eta sq", "p_factor": "p (factor)",
-                "note": "note"})]
+            block, *dash_note(block, "the row's note says why")]
 
 
 def _n_top_blocks(res: MetricResult, ctx: Context) -> list[Block]:
@@ -220,6 +236,8 @@ def metric_blocks(task: TaskResult, metric: str, left: str, ctx: Context) -> lis
     ctx : Context
         Options and the computed results.
     """
+    if (task.task, metric) in ctx.survival:
+        return survival_blocks(task, metric, left, ctx)
     blocks: list[Block] = [Heading(3, f"{task.task}: {metric}")]
     res = ctx.results.get((task.task, metric))
     if res is None:
@@ -229,7 +247,7 @@ def metric_blocks(task: TaskResult, metric: str, left: str, ctx: Context) -> lis
     g = res.sub["model"].to_numpy(str)
     blocks += [Para(f"{len(res.sub)} trials ({counts_text(g, ctx.models)}); left out: "
                     f"{left_metric}."),
-               _descriptive_block(res.desc, ctx.reference is not None),
+               *_descriptive_block(res.desc, ctx.reference is not None),
                Para(anova_text(res.aov, ctx.alpha, "the communication model"))]
     blocks += _posthoc_blocks(res, ctx)
     blocks += _rank_blocks(res, ctx)
@@ -239,6 +257,102 @@ def metric_blocks(task: TaskResult, metric: str, left: str, ctx: Context) -> lis
     blocks += _metric_figures(task.task, metric, res.sub, task.factors, left_metric,
                               res.letters, ctx)
     return blocks
+
+
+def _bound(x: float, horizon: float) -> str:
+    """An interval bound of a median time: '> T' where it is not reached."""
+    return fmt(x) if math.isfinite(x) else f"> {fmt(horizon)}"
+
+
+def survival_blocks(task: TaskResult, metric: str, left: str, ctx: Context) -> list[Block]:
+    """The section of one task x censored metric: per model the trials, events, median time
+    with its interval and restricted mean, the log-rank tests (across the models, and every
+    pair Holm-adjusted) and the Kaplan-Meier figure; no ANOVA (docs/model.md section 7.1).
+
+    Parameters
+    ----------
+    task, metric, left, ctx
+        As in :func:`metric_blocks`.
+    """
+    res = ctx.survival[(task.task, metric)]
+    level = f"{fmt(100 * (1 - ctx.alpha))} %"
+    summary, test = res.summary, res.logrank
+    missing = len(task.comp) - len(res.sub)
+    left_metric = left + (f"; {missing} finished trials without a value" if missing else "")
+    g = res.sub["model"].to_numpy(str)
+    censored = int((~res.observed).sum())
+    lengths = sorted(set(summary["horizon"].tolist()))
+    unknown = (f" The length of {res.unknown_length} trials is unknown (no steps column): "
+               "their times count as events." if res.unknown_length else "")
+    intro = (f"{len(res.sub)} trials ({counts_text(g, ctx.models)}); left out: {left_metric}. "
+             f"{metric} is a time to an event, set to the trial length when the event never "
+             f"happens: {censored} of {len(res.sub)} trials ended without it and are censored "
+             f"there (longest follow-up {', '.join(fmt(v) for v in lengths)} iterations). It is "
+             "analysed as a time to an event: Kaplan-Meier curves, median times and log-rank "
+             f"tests; no ANOVA, rank test or box plot (a mean of censored times is not the mean "
+             f"time).{unknown}")
+    rows = pd.DataFrame({
+        "model": summary["model"], "n": [fmt(v) for v in summary["n"]],
+        "events": [fmt(v) for v in summary["events"]],
+        "censored": [fmt(v) for v in summary["censored"]],
+        "median": [fmt_time(m, h, r) for m, h, r in zip(summary["median"], summary["horizon"],
+                                                         summary["median_reached"], strict=True)],
+        f"{level} CI": [f"[{_bound(lo, h)}, {_bound(hi, h)}]" for lo, hi, h in zip(
+            summary["median_ci_low"], summary["median_ci_high"], summary["horizon"],
+            strict=True)],
+        "restricted mean": [f"{fmt(v)} (to {fmt(t)})" for v, t in zip(
+            summary["rmst"], summary["rmst_horizon"], strict=True)]})
+    median_note = (f"Median: the first time at which the Kaplan-Meier curve is at most one half; "
+                   f"its {level} interval is where the curve's pointwise interval (Greenwood, "
+                   "log(-log) scale) crosses one half; 'not reached (> T)' and '> T': beyond "
+                   "the longest follow-up T, iterations. Restricted mean: the area under the "
+                   "curve up to the common horizon, the mean time when every time is capped "
+                   "there.")
+    if not math.isfinite(test.stat):
+        verdict = "not computable (a single model: nothing to compare)."
+    else:
+        verdict = (f"chi-squared({fmt(test.df)}) = {fmt(test.stat)}, {_p_phrase(test.p)}; "
+                   f"{_verdict(test.p, ctx.alpha)}"
+                   + (" (no event in any trial: every curve stays at 1, the test has no "
+                      "information)." if test.events == 0 else "."))
+    blocks: list[Block] = [Heading(3, f"{task.task}: {metric}"), Para(intro), Table(rows),
+                           Para(median_note),
+                           Para(f"Log-rank test of equal curves across the models "
+                                f"({test.events} events in {test.n} trials): {verdict}")]
+    if len(res.pairs):
+        pairs = table(res.pairs, {"model_a": "model A", "model_b": "model B",
+                                  "events_a": "events A", "events_b": "events B",
+                                  "stat": "chi-squared", "p": "p", "p_holm": "p (Holm)",
+                                  "significant": "significant"})
+        blocks += [Para("Pairwise log-rank tests (1 df each), p adjusted by Holm's step-down "
+                        f"method over the {len(res.pairs)} pair{'s' if len(res.pairs) != 1 else ''}; "
+                        "significant: adjusted p < "
+                        f"{fmt(ctx.alpha)}:"), pairs,
+                   *dash_note(pairs, "the pair's log-rank test is undefined")]
+    return blocks + _survival_figure(task.task, metric, res, left_metric, ctx)
+
+
+def _survival_figure(task: str, metric: str, res: SurvivalResult, left: str,
+                     ctx: Context) -> list[Block]:
+    """The Kaplan-Meier figure of one task x censored metric (nothing without figures)."""
+    if not ctx.figures:
+        return []
+    rel = f"figures/{slug(task)}__{slug(metric)}__km.{ctx.shown}"
+    level = f"{fmt(100 * (1 - ctx.alpha))} %"
+    horizon = float(res.summary["horizon"].max())
+    width = survival.plot_survival(res.curves, ctx.colors,
+                                   f"{task}: {metric}, Kaplan-Meier by model (n = {len(res.sub)})",
+                                   axis_label(metric), ctx.out_dir / rel, ctx.formats, ctx.dpi,
+                                   horizon=horizon)
+    g = res.sub["model"].to_numpy(str)
+    caption = (f"{task}, {metric}: the fraction of trials whose event has not happened yet "
+               f"against time, per model (Kaplan-Meier step curves, light bands: pointwise "
+               f"{level} intervals, ticks: trials censored at that time, dotted line: the trial "
+               f"length, dashed line: one half, where the median is read). {len(res.sub)} "
+               f"trials ({counts_text(g, ctx.models)}). Left out: {left}.")
+    ctx.add("figures", {"task": task, "metric": metric, "kind": "kaplan-meier", "factor": "",
+                        "path": rel, "n": len(res.sub), "left_out": left})
+    return [Figure(rel, caption, f"{task} {metric} Kaplan-Meier curves by model", width)]
 
 
 def _left_out_text(task: TaskResult, n_top: int) -> str:
@@ -353,6 +467,7 @@ def sweep_blocks(task: TaskResult, ctx: Context) -> list[Block]:
         f"mean [{level} CI]": [f"{fmt(b['mean'])} [{fmt(b['ci_low'])}, {fmt(b['ci_high'])}]"
                                for b in best],
         "range of the means": [fmt(v) for v in spread]})
+    best_table = Table(summary)
     text = (f"Prescriptive sweep of {metric}, the task's primary metric: for each swept numeric "
             "parameter (a factor or model parameter with more than one level, a relative factor "
             "by its ratio) and each model with more than one of its levels, the mean at every "
@@ -365,7 +480,8 @@ def sweep_blocks(task: TaskResult, ctx: Context) -> list[Block]:
             + "; the range of the means says how much the parameter matters. Values in "
             "tables/sweeps.csv.")
     return [Heading(3, f"{task.task}: {metric} against the swept parameters"), Para(text),
-            *figure, Table(summary)]
+            *figure, best_table, *dash_note(best_table, "an interval needs at least two trials "
+                                            "at the level")]
 
 
 # --------------------------------------------------------------------------- summaries
@@ -377,28 +493,51 @@ def recommendation_blocks(tasks: Sequence[str], ctx: Context) -> list[Block]:
     primary = primary_metrics(ctx.primary)
     skipped = [task if task not in primary else f"{task} ({primary[task]} not recorded)"
                for task in tasks
-               if task not in primary or (task, primary[task]) not in ctx.results]
+               if task not in primary or ((task, primary[task]) not in ctx.results
+                                          and (task, primary[task]) not in ctx.survival)]
     rec = ctx.frame("recommendation")
     name = POSTHOC_NAMES[ctx.posthoc]
     protection = (" The LSD p-value is given even when the omnibus F test is not significant; "
                   "the note flags it." if ctx.posthoc == "lsd" else "")
+    censored = (rec["posthoc"] == LOGRANK).to_numpy(bool) if not rec.empty else np.zeros(0)
     blocks: list[Block] = [Heading(2, "Recommendation"), Para(
         "Per task, the best model on its primary metric (higher is better, lower for a metric "
-        f"declared so), the runner-up and the test of their difference by {name}.{protection} "
+        "declared so), its value (the mean over the compared trials), the runner-up and the "
+        f"test of their difference by {name}.{protection} "
         "Beside it, the rank tests' conclusion: the best model by mean rank and Dunn's test "
         "against the next, after Kruskal-Wallis; 'agree' says whether both name the same best "
-        "model with the same verdict.")]
+        "model with the same verdict."
+        + (" A primary metric that is a censored time (set to the trial length when its event "
+           "never happens) is ranked by its Kaplan-Meier median instead (the restricted mean "
+           "on ties) and tested by the Holm-adjusted pairwise log-rank test; it has no rank "
+           "test beside it." if censored.any() else ""))]
     if not rec.empty:
-        frame = table(rec, {"task": "task", "metric": "metric", "best": "best",
-                            "best_mean": "best mean", "runner_up": "runner-up",
-                            "runner_up_mean": "runner-up mean", "diff": "difference",
-                            "p": "p", "significant": "significant", "rank_best": "best by rank",
-                            "dunn_p": "Dunn p", "agree": "agree", "note": "note"}).frame
+        def _value(row: dict, which: str) -> str:
+            if row["posthoc"] == LOGRANK:
+                if which == "runner_up" and row["runner_up"] is None:
+                    return fmt(None)
+                return "median " + fmt_time(row[f"{which}_median"], row["horizon"])
+            return fmt(row[f"{which}_mean"])
+
+        records = rec.to_dict("records")
+        shown = rec.assign(best_value=[_value(r, "best") for r in records],
+                           runner_up_value=[_value(r, "runner_up") for r in records],
+                           test=[r["posthoc"] if r["posthoc"] == LOGRANK else name
+                                 for r in records])
+        frame = table(shown, {"task": "task", "metric": "metric", "best": "best",
+                              "best_value": "best value", "runner_up": "runner-up",
+                              "runner_up_value": "runner-up value", "diff": "difference",
+                              "test": "test", "p": "p", "significant": "significant",
+                              "rank_best": "best by rank", "dunn_p": "Dunn p", "agree": "agree",
+                              "note": "note"}).frame
         # Each row links to its task's section and to the section of its primary metric.
-        blocks.append(Table(frame, links={
+        block = Table(frame, links={
             "task": [anchor(f"Task: {t}") for t in rec["task"]],
             "metric": [anchor(f"{t}: {m}") for t, m in zip(rec["task"], rec["metric"],
-                                                           strict=True)]}))
+                                                           strict=True)]})
+        blocks += [block, *dash_note(block, "the note says why" + (
+            "; a censored time has no mean, no difference beside a median not reached, and no "
+            "rank test" if censored.any() else ""))]
     if skipped:
         blocks.append(Para(f"Not ranked (no primary metric): {', '.join(skipped)}."))
     return blocks
@@ -418,8 +557,11 @@ def assumptions_blocks(ctx: Context) -> list[Block]:
             "skewness and excess kurtosis (0 for normal errors) say how large they are. Where "
             "an assumption fails, read the Kruskal-Wallis test and Dunn's test beside the "
             "ANOVA; the recommendation says where their conclusions differ.")
-    return [Heading(2, "Assumptions of the ANOVA"), Para(text), table(checks, {
+    block = table(checks, {
         "task": "task", "metric": "metric", "n": "n", "levene_W": "Levene W",
         "levene_p": "Levene p", "normality_test": "normality test",
         "normality_stat": "statistic", "normality_p": "p", "skew": "skewness",
-        "excess_kurtosis": "excess kurtosis"})]
+        "excess_kurtosis": "excess kurtosis"})
+    return [Heading(2, "Assumptions of the ANOVA"), Para(text), block,
+            *dash_note(block, "Levene's test needs two models with some variance; the "
+                       "residuals' normality, skewness and kurtosis need residuals that vary")]

@@ -12,24 +12,30 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from swarmcomm.analysis.write import Block, Heading, Table
+from swarmcomm.analysis.write import Block, Heading, Para, Table
 from swarmcomm.tasks.base import metric_catalog
 
 __all__ = ["fmt", "fmt_p", "level_label", "slug", "sorted_levels", "counts_text", "axis_label",
-           "glossary", "is_p_value", "table"]
+           "glossary", "is_p_value", "table", "DASH", "has_dash", "dash_note", "fmt_time"]
+
+
+#: What the report shows for a statistic that cannot be computed (an en dash; a note below
+#: the table gives the reason). The CSV tables keep such a cell empty.
+DASH = "\u2013"
 
 
 def fmt(x: object, digits: int = 4) -> str:
-    """Format a number for the report (NaN -> 'NaN', integers without a decimal point)."""
-    if x is None:
-        return "NaN"
+    """Format a number for the report (NaN or None -> :data:`DASH`, integers without a
+    decimal point)."""
+    if x is None or x is pd.NA:
+        return DASH
     if isinstance(x, bool | np.bool_):
         return "yes" if x else "no"
     if isinstance(x, int | np.integer):
         return str(int(x))
     if isinstance(x, float | np.floating):
         if math.isnan(x):
-            return "NaN"
+            return DASH
         if math.isinf(x):
             return "inf" if x > 0 else "-inf"
         if float(x).is_integer() and abs(x) < 1e9:
@@ -39,10 +45,10 @@ def fmt(x: object, digits: int = 4) -> str:
 
 
 def fmt_p(p: float) -> str:
-    """Format a p-value: two significant digits, '< 0.001' below that (APA style), 'NaN' when
-    undefined. The tables under tables/ keep the exact values."""
-    if p is None or not math.isfinite(p):
-        return "NaN"
+    """Format a p-value: two significant digits, '< 0.001' below that (APA style),
+    :data:`DASH` when undefined. The tables under tables/ keep the exact values."""
+    if p is None or p is pd.NA or not math.isfinite(p):
+        return DASH
     return "< 0.001" if p < 0.001 else f"{p:.2g}"
 
 
@@ -109,7 +115,28 @@ def is_p_value(column: str) -> bool:
 
 def table(frame: pd.DataFrame, columns: dict[str, str]) -> Block:
     """A table block: the chosen columns of ``frame``, renamed and formatted (p-values as in
-    the text: '< 0.001' below that)."""
+    the text: '< 0.001' below that; :data:`DASH` where a statistic is undefined)."""
     out = pd.DataFrame({label: [fmt_p(v) if is_p_value(col) else fmt(v)
                                 for v in frame[col]] for col, label in columns.items()})
     return Table(out)
+
+
+def has_dash(block: Block) -> bool:
+    """Whether a table block shows :data:`DASH` in a cell (alone or inside the cell's text,
+    ``12 (–)``)."""
+    return isinstance(block, Table) and any(
+        DASH in str(v) for col in block.frame.columns for v in block.frame[col])
+
+
+def dash_note(block: Block, reason: str) -> list[Block]:
+    """The note below a table that shows :data:`DASH`: why those statistics are undefined
+    (nothing when no cell is a dash)."""
+    return [Para(f"{DASH}: not computable ({reason}).")] if has_dash(block) else []
+
+
+def fmt_time(value: float, horizon: float, reached: bool | None = None) -> str:
+    """A time of a censored metric, iterations: 'not reached (> T)' when it is NaN or inf
+    (beyond the longest follow-up ``horizon``) or ``reached`` is False."""
+    if reached is False or value is None or not math.isfinite(value):
+        return f"not reached (> {fmt(horizon)})"
+    return fmt(value)

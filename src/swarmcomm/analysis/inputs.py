@@ -116,8 +116,15 @@ def load_reference(path: PathLike) -> pd.DataFrame:
     return out.rename(columns={"mean": "ref_mean", "sd": "ref_sd"})
 
 
-def prepare(df: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
-    """Check the required columns; coerce metrics to float (non-finite -> NaN)."""
+#: A robustness study's reading column and the level the model comparisons use (docs/model.md
+#: section 8; :mod:`swarmcomm.campaign.robustness`).
+READING, DEFAULT_READING = "reading", "default"
+
+
+def prepare(df: pd.DataFrame, metrics: Sequence[str],
+            reading: str | None = DEFAULT_READING) -> pd.DataFrame:
+    """Check the required columns; coerce metrics to float (non-finite -> NaN); in a table
+    with a ``reading`` column, keep the trials of ``reading`` only (None: every trial)."""
     if not isinstance(df, pd.DataFrame):
         raise ConfigError(f"results must be a pandas DataFrame, got {type(df).__name__}")
     missing = [c for c in _REQUIRED_COLUMNS if c not in df.columns]
@@ -133,4 +140,6 @@ def prepare(df: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
         if m in frame.columns:
             values = pd.to_numeric(frame[m], errors="coerce").astype(float)
             frame[m] = values.where(np.isfinite(values))
+    if reading is not None and READING in frame.columns:
+        frame = frame[frame[READING].astype(str) == reading]
     return frame

@@ -57,7 +57,25 @@ LATEX_TABLES: dict[str, tuple[str, dict[str, str]]] = {
                {"task": "task", "metric": "metric", "parameter": "parameter", "model": "model",
                 "level": "level", "n": "n", "mean": "mean", "ci_low": "CI low",
                 "ci_high": "CI high"}),
+    "survival": ("Censored times (set to the trial length when the event never happens): per "
+                 "model the trials, events, the Kaplan-Meier median time with its interval and "
+                 "the restricted mean up to a common horizon, iterations.",
+                 {"task": "task", "metric": "metric", "model": "model", "n": "n",
+                  "events": "events", "median": "median", "median_ci_low": "CI low",
+                  "median_ci_high": "CI high", "rmst": "restricted mean",
+                  "rmst_horizon": "to"}),
+    "logrank": ("Log-rank test of equal Kaplan-Meier curves across the models, per censored "
+                "metric.",
+                {"task": "task", "metric": "metric", "n": "n", "events": "events",
+                 "stat": "chi-squared", "df": "df", "p": "p"}),
+    "logrank_pairs": ("Pairwise log-rank tests of the censored metrics, p adjusted by Holm's "
+                      "method.",
+                      {"task": "task", "metric": "metric", "model_a": "A", "model_b": "B",
+                       "stat": "chi-squared", "p": "p", "p_holm": "p (Holm)"}),
 }
+
+#: Columns of a censored metric's time that are empty where the time is not reached.
+_TIMES = ("median", "median_ci_low", "median_ci_high")
 
 _ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
             "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
@@ -105,6 +123,12 @@ def render_table(name: str, frame: pd.DataFrame) -> str:
     caption, columns = LATEX_TABLES[name]
     rows = [[_cell(col, v) for col, v in zip(columns, r, strict=True)]
             for r in frame[list(columns)].itertuples(index=False)]
+    if name == "survival":  # a time beyond the follow-up is not reached, not undefined
+        idx = [i for i, c in enumerate(columns) if c in _TIMES]
+        for row, horizon in zip(rows, frame["horizon"], strict=True):
+            for i in idx:
+                if row[i] == "--":
+                    row[i] = f"> {fmt(horizon)}"
     numeric = [frame[c].dtype.kind in "iuf" for c in columns]
     align = "".join("r" if n else "l" for n in numeric)
     return _environment().get_template("table.tex.j2").render(  # '--' is an en dash in TeX

@@ -73,11 +73,9 @@ def provenance_lines(prov: Provenance) -> list[str]:
     campaign = (f"Campaign: {d.get('name')} (seed {d.get('seed')}, {d.get('trials')} trials "
                 f"per cell; definition in provenance/campaign.yaml), database {prov.database}.")
     if prov.renamed:
-        pairs = ", ".join(f"{old} as {new}" for old, new in prov.renamed.items())
-        campaign += (" Note: the database names PR as before PR counted every agent that "
-                     f"reached the area; its columns are read as {pairs} (PR: agents that "
-                     "reached the area at least once, the study's percent reached; PR_end: "
-                     "agents within reach at the end; docs/model.md section 6).")
+        from swarmcomm.campaign.store import renamed_sentence
+
+        campaign += f" Note: the database {renamed_sentence(prov.renamed)}."
     runs = prov.runs
     if len(runs):
         codes = sorted({c for c in runs["code"].fillna("") if c}) or ["not recorded"]

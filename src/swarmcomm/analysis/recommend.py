@@ -7,6 +7,11 @@ The non-parametric one ranks them by mean rank and tests the same way with Dunn'
 protected by Kruskal-Wallis. Where the two differ (another best model, or a difference
 significant by one and not the other) the table says so: a reader then knows that the choice
 rests on the normal-theory assumptions.
+
+A primary metric declared censored (a time set to the trial length when its event never
+happens, docs/model.md section 7.1) is ranked by its Kaplan-Meier median instead, ties broken
+by the restricted mean, and the best and the runner-up are compared by the Holm-adjusted
+pairwise log-rank test (:mod:`~swarmcomm.analysis.survival`).
 """
 
 from __future__ import annotations
@@ -16,11 +21,11 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from swarmcomm.analysis.context import Context, MetricResult, significant
+from swarmcomm.analysis.context import Context, MetricResult, SurvivalResult, significant
 from swarmcomm.analysis.format import fmt
 from swarmcomm.analysis.stats import higher_is_better, primary_metrics
 
-__all__ = ["recommend_all"]
+__all__ = ["LOGRANK", "recommend_all"]
 
 
 def _pair(pairs: pd.DataFrame, a: str, b: str) -> tuple[pd.Series | None, float]:
@@ -78,11 +83,69 @@ def _recommend(task: str, metric: str, res: MetricResult, ctx: Context) -> dict:
     return row | {"note": "; ".join(notes)}
 
 
+#: The ``posthoc`` entry of a recommendation that rests on the log-rank test.
+LOGRANK = "log-rank (Holm)"
+
+
+def _recommend_censored(task: str, metric: str, res: SurvivalResult, ctx: Context) -> dict:
+    """Best model and runner-up on a censored time: by the Kaplan-Meier median (a median not
+    reached is beyond every reached one), ties broken by the restricted mean; tested by the
+    Holm-adjusted pairwise log-rank test, after the log-rank test across all models."""
+    up = higher_is_better(metric)
+    summary = res.summary.assign(
+        _median=[m if r else math.inf for m, r in zip(res.summary["median"],
+                                                       res.summary["median_reached"],
+                                                       strict=True)])
+    ranked = summary.sort_values(["_median", "rmst"], ascending=not up,
+                                 kind="stable").reset_index(drop=True)
+    best = ranked.iloc[0]
+    test = res.logrank
+    omnibus = significant(test.p, ctx.alpha)
+    row = {"task": task, "metric": metric, "posthoc": LOGRANK, "best": best["model"],
+           "best_mean": math.nan, "best_n": int(best["n"]), "runner_up": None,
+           "runner_up_mean": math.nan, "runner_up_n": 0, "diff": math.nan, "stat": math.nan,
+           "df": math.nan, "p": math.nan, "omnibus_F": math.nan, "omnibus_p": test.p,
+           "omnibus_significant": omnibus, "significant": False, "rank_best": None,
+           "rank_runner_up": None, "kruskal_p": math.nan, "dunn_p": math.nan,
+           "rank_significant": False, "agree": None, "best_median": best["median"],
+           "runner_up_median": math.nan, "horizon": best["horizon"]}
+    basis = ("censored time: ranked by the Kaplan-Meier median (restricted mean up to "
+             f"{fmt(best['rmst_horizon'])} on ties), tested by the log-rank test; no ANOVA or "
+             "rank test")
+    if len(ranked) < 2:
+        return row | {"note": f"{basis}; a single model: nothing to compare"}
+    second = ranked.iloc[1]
+    pair, _ = _pair(res.pairs, best["model"], second["model"])
+    p = float(pair["p_holm"]) if pair is not None else math.nan
+    diff = (best["median"] - second["median"]
+            if best["median_reached"] and second["median_reached"] else math.nan)
+    row.update(runner_up=second["model"], runner_up_n=int(second["n"]),
+               runner_up_median=second["median"], diff=diff,
+               stat=float(pair["stat"]) if pair is not None else math.nan,
+               df=1.0 if pair is not None else math.nan, p=p,
+               horizon=max(float(best["horizon"]), float(second["horizon"])),
+               significant=significant(p, ctx.alpha))
+    notes = [basis]
+    if best["_median"] == second["_median"]:
+        notes.append("equal medians" + (" (not reached)" if not best["median_reached"] else "")
+                     + f": the restricted mean ranks them ({fmt(best['rmst'])} vs "
+                     f"{fmt(second['rmst'])})")
+    if test.events == 0:
+        notes.append("no event in any trial: nothing tells the models apart")
+    return row | {"note": "; ".join(notes)}
+
+
 def recommend_all(tasks: Sequence[str], ctx: Context) -> None:
-    """Add the recommendation row of every task with a recorded primary metric to ``ctx``."""
+    """Add the recommendation row of every task with a recorded primary metric to ``ctx``
+    (a censored primary metric's by :func:`_recommend_censored`)."""
     primary = primary_metrics(ctx.primary)
     for task in tasks:
         metric = primary.get(task)
-        if metric is not None and (task, metric) in ctx.results:
+        if metric is None:
+            continue
+        if (task, metric) in ctx.results:
             ctx.add("recommendation", _recommend(task, metric, ctx.results[(task, metric)],
                                                  ctx))
+        elif (task, metric) in ctx.survival:
+            ctx.add("recommendation", _recommend_censored(task, metric,
+                                                          ctx.survival[(task, metric)], ctx))

@@ -20,6 +20,9 @@ Rules
 - Model comparisons (descriptives, one-way ANOVA, post-hoc tests, Kruskal-Wallis and Dunn,
   assumption checks, two-way ANOVA, box plots, effect sizes, recommendation) use the topological model at ``n_top`` only; the n_top test uses every
   topological trial. Topological trials without an ``n_top`` value count as ``n_top``.
+- In a robustness study (a ``reading`` column), comparisons use the default reading; the
+  other readings appear in section "Robustness of the recommendations"
+  (:mod:`~swarmcomm.analysis.robustness`).
 - A task's factors are the columns that are neither meta columns nor metrics and take more
   than one (and at most :data:`~swarmcomm.analysis.stats.MAX_FACTOR_LEVELS`) values among its
   finished trials.
@@ -64,6 +67,7 @@ from swarmcomm.analysis.provenance import (
     provenance_lines,
     write_provenance,
 )
+from swarmcomm.analysis.robustness import readings_note, robustness_section
 from swarmcomm.analysis.stats import (
     META_COLUMNS,
     default_metrics,
@@ -100,7 +104,10 @@ def _header(frame: pd.DataFrame, ctx: Context, reference: PathLike | None,
             f"(not finished). Settings: n_top = {ctx.n_top} for the topological model in model "
             f"comparisons, alpha = {_fmt(ctx.alpha)}, post-hoc test "
             f"{POSTHOC_NAMES[ctx.posthoc]}{ref}; each ANOVA has a non-parametric companion "
-            "(Kruskal-Wallis, Dunn) and its assumption checks. "
+            "(Kruskal-Wallis, Dunn) and its assumption checks; a metric that is a time "
+            "censored at the trial length (such as L and TCAP) gets Kaplan-Meier curves, "
+            "median times and log-rank tests instead of an ANOVA. A dash marks a statistic "
+            "that cannot be computed. "
             + ("Figures are box plots (box: quartiles, line: median, whiskers: 1.5 IQR, dots: "
                "the trials, jittered, diamond: mean, letters: models sharing one do not "
                "differ) and, per task, the pairwise differences with their intervals; each "
@@ -239,10 +246,14 @@ def analyze_frame(df: pd.DataFrame, out_dir: PathLike, *, n_top: int = 7, alpha:
         for result in results:
             body += task_blocks(result, ctx)
         prov = provenance if provenance is not None else Provenance()
-        head = (_header(frame, ctx, reference, prov) + [Contents()] + _trials_block(ctx)
-                + recommendation_blocks(tasks, ctx) + assumptions_blocks(ctx))
+        # A robustness study: the comparisons above used the default reading; every reading's
+        # recommendation in its own section (docs/model.md section 8).
+        robust = robustness_section(df, metric_list, ctx)
+        head = (_header(frame, ctx, reference, prov) + readings_note(df) + [Contents()]
+                + _trials_block(ctx) + recommendation_blocks(tasks, ctx)
+                + (robust.blocks if robust is not None else []) + assumptions_blocks(ctx))
         body += _glossary([m for m in ctx.metrics if m in frame.columns])
-        tables = ctx.tables()
+        tables = ctx.tables() | (robust.tables if robust is not None else {})
         write_report(ctx.out_dir, head + body, tables, self_contained)
         write_latex(ctx.out_dir / "tables", tables)
         write_provenance(ctx.out_dir, prov)
@@ -287,9 +298,11 @@ def analyze(db_path: PathLike, out_dir: PathLike, *, n_top: int = 7, alpha: floa
     check_output_folder(out_dir, inputs=[path])  # before reading a large database
     if reference is not None:
         load_reference(reference)  # fail before reading a large database
-    from swarmcomm.campaign.store import load_results, read_campaign
+    from swarmcomm.analysis.survival import with_trial_lengths
+    from swarmcomm.campaign.store import cell_configs, load_results, read_campaign
 
-    frame = load_results(path)
+    # Each trial's length (steps), where its censored times are censored (docs/model.md 7.1).
+    frame = with_trial_lengths(load_results(path), cell_configs(path))
     # The primary metrics the campaign file chose (its definition, stored in the database).
     tasks = read_campaign(path).definition.get("tasks", {})
     chosen = {t: s["primary"] for t, s in tasks.items() if isinstance(s, dict) and s.get("primary")}

@@ -28,6 +28,7 @@ __all__ = [
     "default_metrics",
     "diagnostic_metrics",
     "higher_is_better",
+    "is_censored",
     "META_COLUMNS",
     "primary_metrics",
     "MODEL_ORDER",
@@ -67,6 +68,14 @@ def higher_is_better(metric: str) -> bool:
     """Direction of a metric for ranking models (declared; higher when undeclared)."""
     m = metric_catalog().get(metric)
     return True if m is None or m.higher_is_better is None else m.higher_is_better
+
+
+def is_censored(metric: str) -> bool:
+    """Whether a metric is a time set to the trial length when its event never happens
+    (declared ``censored``: right-censored, analysed by
+    :mod:`~swarmcomm.analysis.survival`, docs/model.md section 7.1); False when undeclared."""
+    m = metric_catalog().get(metric)
+    return bool(m is not None and getattr(m, "censored", False))
 
 
 #: Columns of a results table that describe a trial rather than configure it.

@@ -103,7 +103,7 @@ def _numeric_columns(frame: pd.DataFrame) -> list[bool]:
     """Per column, whether every cell reads as a number (right-aligned; text is left)."""
     out = []
     for col in frame.columns:
-        cells = [str(v) for v in frame[col] if str(v).strip() not in ("", "-")]
+        cells = [str(v) for v in frame[col] if str(v).strip() not in ("", "-", "\u2013")]
         out.append(bool(cells) and all(_NUMBER.match(c) for c in cells))
     return out
 
