@@ -19,7 +19,8 @@ LAYERS = {
     "figure_tasks": 4, "figure_models": 4,
     "campaign": 5, "testing": 5, "bench": 5, "env": 5,
     "analysis": 6, "analysis.series": 6, "view": 6,
-    "reproduce": 7, "cli": 7, "cli_args": 7, "cli_network": 7, "cli_view": 7, "__main__": 7,
+    "reproduce": 7, "cli": 7, "cli_args": 7, "cli_network": 7, "cli_robustness": 7,
+    "cli_view": 7, "__main__": 7,
     "campaign.cli": 7, "analysis.cli": 7,
 }
 

@@ -2,7 +2,8 @@
 
 Subcommands: ``simulate`` (one trial), ``network`` (neighbour graph of tracked positions),
 ``bench`` (speed), ``figure`` (figure sheets), ``campaign`` (plan / run / status), ``export``,
-``analyze``, ``reproduce`` and ``view`` (a trial in the browser). Every configuration field is
+``analyze``, ``reproduce``, ``robustness`` (the design under each open reading) and ``view``
+(a trial in the browser). Every configuration field is
 an option named after it (``--N``, ``--r-r``, ``--n-top``, ``--N-o``). Bad input exits with
 code 2 and one message.
 Heavy libraries (matplotlib, pandas, dask) are imported by the subcommands that need them.
@@ -407,6 +408,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_campaign(sub)
     add_analyze(sub)
     _add_reproduce(sub)
+    from swarmcomm.cli_robustness import add_robustness
+
+    add_robustness(sub)
     from swarmcomm.registry import PLUGIN_HELP, PLUGIN_PATH_HELP
 
     # Every command accepts --plugin (main() has already imported the modules it names).

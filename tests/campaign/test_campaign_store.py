@@ -405,18 +405,18 @@ def test_a_database_of_schema_1_is_read_renamed_and_resumed_under_its_own_names(
 
     # status says it once, on its output; export once, on stderr, its data as the new one's
     assert main(["campaign", "status", str(old)]) == 0
-    notes = [line for line in capsys.readouterr().out.splitlines() if "names PR" in line]
+    notes = [line for line in capsys.readouterr().out.splitlines() if "read renamed" in line]
     assert len(notes) == 1 and notes[0].startswith(
-        "note: this database (schema 1) names PR as before PR counted every agent that reached "
-        "the area: its columns are read as PR_ever as PR, PR as PR_end (PR: agents that "
-        "reached the area at least once")
+        "note: this database (schema 1) was written when PR counted the agents within reach at "
+        "the end; its columns are read renamed, PR_ever as PR and PR as PR_end: PR now counts "
+        "the agents that reached the area at least once")
     assert main(["campaign", "status", str(new)]) == 0
-    assert "names PR" not in capsys.readouterr().out
+    assert "read renamed" not in capsys.readouterr().out
     for db in (old, new):
         assert main(["export", str(db), "--out", str(tmp_path / f"{db.stem}.csv")]) == 0
         captured = capsys.readouterr()
-        assert "names PR" not in captured.out
-        assert captured.err.count("names PR") == (db == old)
+        assert "read renamed" not in captured.out
+        assert captured.err.count("read renamed") == (db == old)
         assert len(captured.err.strip().splitlines()) == (db == old)
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "old.csv"),
                                   pd.read_csv(tmp_path / "new.csv"))
@@ -429,10 +429,10 @@ def test_a_database_of_schema_1_is_read_renamed_and_resumed_under_its_own_names(
     # the report's header states it with the campaign
     assert from_database(old).renamed == stored.renamed
     assert provenance_lines(from_database(old))[0].endswith(
-        " Note: the database names PR as before PR counted every agent that reached the area; "
-        "its columns are read as PR_ever as PR, PR as PR_end (PR: agents that reached the area "
-        "at least once, the study's percent reached; PR_end: agents within reach at the end; "
-        "docs/model.md section 6).")
+        " Note: the database was written when PR counted the agents within reach at the end; "
+        "its columns are read renamed, PR_ever as PR and PR as PR_end: PR now counts the agents "
+        "that reached the area at least once (the study's percent reached), PR_end those within "
+        "reach at the end (docs/model.md section 6).")
     assert "Note" not in provenance_lines(from_database(new))[0]
 
     # A resume adds trials under the database's own names: no column holds two meanings.

@@ -302,7 +302,7 @@ def add_parsers(subparsers: argparse._SubParsersAction) -> None:
         "export", allow_abbrev=False, help="results as CSV or Parquet, one row per trial",
         description="Write one row per trial: key, task, model, n_top, the factors, replicate, "
                     "seed, status, wall_time, error and every metric (by today's name: a database "
-                    "written before PR counted every agent that reached the area has its "
+                    "written when PR counted the agents at the end, schema 1, has its "
                     "PR_ever and PR written as PR and PR_end).")
     add_db(export)
     export.add_argument("--format", choices=("csv", "parquet"), default=None,

@@ -72,7 +72,9 @@ Trial keys and seeds
     ``targets/topological,n_top=5/N=50,N_o=3,N_t=10,r_a_ratio=1.5,r_o_ratio=1.5,r_r=10/0``.
     Its seed is :func:`trial_seed` of the campaign seed and the key, so any trial can be re-run
     alone (``simulate(..., seed=seed)`` with the cell's configuration) and never depends on
-    batch, worker, order or backend.
+    batch, worker, order or backend. A robustness study's keys add the reading after ``@``
+    (``goal/metric/N_o=3@reading=spread=push/0``), which the seed leaves out: every reading of
+    a cell and replicate runs with one seed (:mod:`swarmcomm.campaign.robustness`).
 
 Examples
 --------

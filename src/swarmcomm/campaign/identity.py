@@ -18,16 +18,52 @@ import numpy as np
 from swarmcomm.config import TrialConfig
 
 __all__ = ["Scalar", "Factor", "ModelLevel", "TaskDesign", "Cell", "Trial", "trial_seed",
-           "format_level"]
+           "seed_key", "PAIRED_SEPARATOR", "format_level"]
 
 Scalar = int | float | str | bool | None
+
+
+#: Separates a cell key's paired part from its factors:
+#: ``goal/metric/N=50,N_o=3@reading=spread=push``. The levels of a paired factor (a
+#: robustness study's reading, :mod:`swarmcomm.campaign.robustness`) share their seeds: a
+#: trial's seed derives from its key less the paired part (:func:`seed_key`). Only such keys
+#: hold the character; the key of every other campaign is its own seed key.
+PAIRED_SEPARATOR = "@"
+
+
+def seed_key(key: str) -> str:
+    """The key a trial's seed derives from: the key less its paired part, if any.
+
+    Parameters
+    ----------
+    key : str
+        A trial key, ``task/model/factors[@paired]/replicate``.
+
+    Returns
+    -------
+    str
+        ``task/model/factors/replicate``: the key itself when it has no paired part.
+
+    Examples
+    --------
+    >>> seed_key("goal/metric/N_o=3@reading=spread=push/0")
+    'goal/metric/N_o=3/0'
+    >>> seed_key("goal/metric/N_o=3/0")
+    'goal/metric/N_o=3/0'
+    """
+    head, slash, replicate = key.rpartition("/")
+    cell, sep, last = head.rpartition("/")
+    if PAIRED_SEPARATOR not in last:
+        return key
+    return f"{cell}{sep}{last.partition(PAIRED_SEPARATOR)[0]}{slash}{replicate}"
 
 
 def trial_seed(campaign_seed: int, key: str) -> int:
     """The seed of a trial: a 63-bit integer drawn from ``SeedSequence(campaign seed, key)``.
 
     The SeedSequence has the campaign seed as entropy and the eight 32-bit words of the
-    SHA-256 of the key as spawn key. The returned integer is what the trial runs with
+    SHA-256 of the key as spawn key; a key's paired part is left out (:func:`seed_key`), so
+    the levels of a paired factor run with the same seeds. The returned integer is what the trial runs with
     (``simulate_batch(cfg, [seed])``), so ``swarmcomm simulate --seed SEED`` with the cell's
     configuration reproduces it; it fits a signed 64-bit database column.
 
@@ -48,7 +84,7 @@ def trial_seed(campaign_seed: int, key: str) -> int:
     >>> trial_seed(1, "flock/metric/-/0") == trial_seed(1, "flock/metric/-/0")
     True
     """
-    words = struct.unpack("<8I", hashlib.sha256(key.encode("utf-8")).digest())
+    words = struct.unpack("<8I", hashlib.sha256(seed_key(key).encode("utf-8")).digest())
     seq = np.random.SeedSequence(entropy=int(campaign_seed), spawn_key=words)
     state = seq.generate_state(2, dtype=np.uint32)
     return int((int(state[1]) << 32 | int(state[0])) & (2**63 - 1))

@@ -51,7 +51,7 @@ import math
 import os
 import sqlite3
 import zlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -185,11 +185,17 @@ def renamed_notice(stored: StoredCampaign) -> str:
     adopted and how its columns are read; empty when it names them as this version does."""
     if not stored.renamed:
         return ""
-    pairs = ", ".join(f"{old} as {new}" for old, new in stored.renamed.items())
-    return (f"this database (schema {stored.schema_version}) names PR as before PR counted every "
-            f"agent that reached the area: its columns are read as {pairs} (PR: agents that "
-            "reached the area at least once, the study's percent reached; PR_end: agents "
-            "within reach at the end; docs/model.md section 6)")
+    return f"this database (schema {stored.schema_version}) " + renamed_sentence(stored.renamed)
+
+
+def renamed_sentence(renamed: Mapping[str, str]) -> str:
+    """``was written when PR counted ...: its columns are read renamed, ...`` for a mapping
+    old -> new name of metric columns (:data:`RENAMED_METRICS`)."""
+    pairs = " and ".join(f"{old} as {new}" for old, new in renamed.items())
+    return ("was written when PR counted the agents within reach at the end; its columns are "
+            f"read renamed, {pairs}: PR now counts the agents that reached the area at least "
+            "once (the study's percent reached), PR_end those within reach at the end "
+            "(docs/model.md section 6)")
 
 
 #: Per-iteration series as databases before the Parquet side table stored them (read only):
