@@ -83,6 +83,12 @@ def test_did_you_mean_and_underscore_options(capsys):
         main(["simulate", "--n-topp", "5", "--steps", "3"])
     assert exit_.value.code == 2
     assert "did you mean --n-top?" in capsys.readouterr().err
+    # an option of another command is not suggested as itself: the suggestions are the
+    # options of the command given
+    with pytest.raises(SystemExit):
+        main(["analyze", "x.sqlite", "--no-figures"])
+    err = capsys.readouterr().err
+    assert "unrecognized arguments: --no-figures" in err and "did you mean" not in err
     assert main(["simulate", "--model", "topological", "--n_top", "5", "--N", "10",
                  "--steps", "3", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["model"] == "topological"

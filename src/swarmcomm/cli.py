@@ -434,11 +434,16 @@ def _dashed(arg: str, known: set[str]) -> str:
     return dashed + eq + value if dashed in known else arg
 
 
-def _unrecognized(parser: argparse.ArgumentParser, extra: Sequence[str]) -> str:
-    """'unrecognized arguments' with a "did you mean" for each mistyped option."""
+def _unrecognized(parser: argparse.ArgumentParser, extra: Sequence[str],
+                  args: argparse.Namespace | None = None) -> str:
+    """'unrecognized arguments' with a "did you mean" for each mistyped option, from the
+    options of the command given (``args.func``'s), else of every command."""
     import difflib
 
-    known = sorted({s for p in _subparsers(parser) for a in p._actions for s in a.option_strings})
+    leaves = _subparsers(parser)
+    func = getattr(args, "func", None)
+    used = [p for p in leaves if func is not None and p._defaults.get("func") is func]
+    known = sorted({s for p in (used[:1] or leaves) for a in p._actions for s in a.option_strings})
     parts = []
     for arg in extra:
         close = difflib.get_close_matches(arg.split("=", 1)[0], known, n=1) \
@@ -496,7 +501,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = [_dashed(arg, known) for arg in argv]
     args, extra = parser.parse_known_args(argv)
     if extra:
-        parser.error(_unrecognized(parser, extra))
+        parser.error(_unrecognized(parser, extra, args))
     try:
         _check_seed(getattr(args, "seed", None))
         return int(args.func(args) or 0)
