@@ -127,12 +127,20 @@ def test_one_driver_per_database(tiny, tmp_path):
     assert not db.exists()
 
 
+def _as_a_terminal_starts_it() -> None:
+    """Ctrl-C as a terminal's foreground job has it: SIGINT neither ignored nor blocked
+    (both are inherited, and a test process may have either from earlier tests or threads)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _driver(campaign: Path, db: Path, workers: int) -> subprocess.Popen:
     """``python -m swarmcomm campaign run`` in its own process group."""
     return subprocess.Popen(
         [sys.executable, "-m", "swarmcomm", "campaign", "run", str(campaign),
          "--db", str(db), "--workers", str(workers), "--no-progress"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_as_a_terminal_starts_it)
 
 
 def _wait_rows(proc: subprocess.Popen, db: Path, at_least: int, timeout: float = 120) -> int:
@@ -177,10 +185,10 @@ def test_ctrl_c_stops_cleanly_and_resumes(slow, tmp_path):
     proc = _driver(slow, db, workers=2)
     seen = _wait_rows(proc, db, 2)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal sends the foreground group
-    _, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=60)
     total = load_campaign(slow).total_trials
     assert seen < total, "the campaign finished before it could be interrupted"
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (out, err)
     assert _integrity(db) == "ok"
     stopped = count_rows(db)
     assert seen <= stopped < total
