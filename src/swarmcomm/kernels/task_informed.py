@@ -42,18 +42,25 @@ class InformedArrays(NamedTuple):
 
 
 @njit(cache=True)
+def _before_hop(informed, b, n, before):
+    """Copy trial b's informed agents into ``before`` [n] (the state the hop reads); False when
+    nobody or everybody is informed, which a hop cannot change."""
+    n_inf = 0
+    for i in range(n):
+        before[i] = informed[b, i]
+        if before[i]:
+            n_inf += 1
+    return 0 < n_inf < n
+
+
+@njit(cache=True)
 def hop(indptr, indices, informed, n):
     """One hop of information along links: :func:`swarmcomm.metrics.task.spread` (i becomes
     informed if some j in N_i was informed before the hop), skipping the trials where nobody
     or everybody is informed, which a hop cannot change. informed [B, N] bool, in place."""
     before = np.empty(n, np.bool_)
     for b in range(informed.shape[0]):
-        n_inf = 0
-        for i in range(n):
-            before[i] = informed[b, i]
-            if before[i]:
-                n_inf += 1
-        if n_inf == 0 or n_inf == n:
+        if not _before_hop(informed, b, n, before):
             continue
         for i in range(n):
             if before[i]:
@@ -73,12 +80,7 @@ def push_hop(indptr, indices, informed, n):
     """
     before = np.empty(n, np.bool_)
     for b in range(informed.shape[0]):
-        n_inf = 0
-        for i in range(n):
-            before[i] = informed[b, i]
-            if before[i]:
-                n_inf += 1
-        if n_inf == 0 or n_inf == n:
+        if not _before_hop(informed, b, n, before):
             continue
         for j in range(n):
             if not before[j]:
