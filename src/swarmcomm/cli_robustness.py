@@ -80,32 +80,14 @@ def run_robustness(out_dir: str | Path, campaign: RobustnessCampaign, *,
     ConfigError
         A bad input, found before the first trial and before ``out_dir`` is created.
     """
-    from swarmcomm.campaign.runner import check_campaign_memory, default_workers, run_campaign
-    from swarmcomm.files import check_output_folder
-    from swarmcomm.reproduce import _check_inputs  # the checks of `reproduce`, the same inputs
+    from swarmcomm.reproduce import _check_inputs, run_and_report
 
-    _check_inputs(workers, scheduler, reference)
-    if scheduler is None:
-        check_campaign_memory(campaign, campaign.batch_size if batch_size is None
-                              else batch_size, default_workers() if workers is None else workers)
-    check_output_folder(out_dir)
+    _check_inputs(workers, scheduler, reference)  # the checks of `reproduce`, the same inputs
+    db, report, tables = run_and_report(campaign, out_dir, workers=workers, scheduler=scheduler,
+                                        batch_size=batch_size, progress=progress,
+                                        reference=reference, figures=figures, plugins=plugins,
+                                        plugin_path=plugin_path)
     out = Path(out_dir)
-    db = out / "results.sqlite"
-    created = not out.exists()
-    out.mkdir(exist_ok=True)
-    try:
-        report = run_campaign(campaign, db, workers=workers, scheduler=scheduler,
-                              batch_size=batch_size, progress=progress, plugins=plugins,
-                              plugin_path=plugin_path)
-    except ConfigError:
-        if created and not any(out.iterdir()):
-            out.rmdir()
-        raise
-    tables: dict[str, pd.DataFrame] = {}
-    if not report.interrupted:  # failed trials are left out of the analysis, and counted
-        from swarmcomm.analysis import analyze
-
-        tables = analyze(db, out, reference=reference, figures=figures)
     return RobustnessRun(db_path=db, report=out / "report.md", tables=tables,
                          planned=report.planned, done=report.done, failed=report.failed,
                          interrupted=report.interrupted)

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from swarmcomm.errors import ConfigError
 
 if TYPE_CHECKING:  # pandas is imported when a report is made, not for `swarmcomm -h`
     import pandas as pd
+
+    from swarmcomm.campaign.design import Campaign
 
 __all__ = ["reproduce", "Reproduction"]
 
@@ -76,18 +79,37 @@ def reproduce(out_dir: str | Path, *, trials: int = DEFAULT_TRIALS, workers: int
         machine's memory.
     """
     from swarmcomm.campaign.design import load_campaign
-    from swarmcomm.campaign.runner import run_campaign
 
     _check_inputs(workers, scheduler, reference)  # the quick ones before the design is built
     campaign = load_campaign("paper", trials=trials)
-    if scheduler is None:  # a Dask cluster's memory is its workers'
-        from swarmcomm.campaign.runner import check_campaign_memory, default_workers
+    db, report, tables = run_and_report(campaign, out_dir, workers=workers,
+                                        scheduler=scheduler, progress=progress,
+                                        reference=reference)
+    out = Path(out_dir)
+    return Reproduction(db_path=db, report=out / "report.md", tables=tables, done=report.done,
+                        failed=report.failed, interrupted=report.interrupted)
 
-        check_campaign_memory(campaign, campaign.batch_size,
-                              default_workers() if workers is None else workers)
+
+def run_and_report(campaign: Campaign, out_dir: str | Path, *, workers: int | None = None,
+                   scheduler: str | None = None, batch_size: int | None = None,
+                   progress: bool = False, reference: str | Path | None = None,
+                   figures: bool = True, plugins: Sequence[str] = (),
+                   plugin_path: Sequence[str | Path] = ()) -> tuple[Path, Any, dict]:
+    """Run (or resume) ``campaign`` into ``out_dir/results.sqlite`` and, unless interrupted,
+    write its report into ``out_dir``: the body of :func:`reproduce` and of
+    :func:`swarmcomm.cli_robustness.run_robustness` (their inputs checked first).
+
+    Returns the database's path, the run's :class:`~swarmcomm.campaign.runner.RunReport` and
+    the report's tables (empty when interrupted). Every output is checked before the first
+    trial; the folder itself is made, never its parents, and removed again when empty if the
+    run is refused before its first trial (ConfigError).
+    """
+    from swarmcomm.campaign.runner import check_campaign_memory, default_workers, run_campaign
     from swarmcomm.files import check_output_folder
 
-    # Every output checked before the first trial; the folder itself is made, never its parents.
+    if scheduler is None:  # a Dask cluster's memory is its workers'
+        check_campaign_memory(campaign, campaign.batch_size if batch_size is None
+                              else batch_size, default_workers() if workers is None else workers)
     check_output_folder(out_dir)
     out = Path(out_dir)
     db = out / "results.sqlite"
@@ -95,7 +117,8 @@ def reproduce(out_dir: str | Path, *, trials: int = DEFAULT_TRIALS, workers: int
     out.mkdir(exist_ok=True)
     try:
         report = run_campaign(campaign, db, workers=workers, scheduler=scheduler,
-                              progress=progress)
+                              batch_size=batch_size, progress=progress, plugins=plugins,
+                              plugin_path=plugin_path)
     except ConfigError:
         # Refused before the first trial (the scheduler went away since the check ...):
         # leave no empty folder behind.
@@ -103,9 +126,8 @@ def reproduce(out_dir: str | Path, *, trials: int = DEFAULT_TRIALS, workers: int
             out.rmdir()
         raise
     tables: dict[str, pd.DataFrame] = {}
-    if not report.interrupted:
+    if not report.interrupted:  # failed trials are left out of the analysis, and counted
         from swarmcomm.analysis import analyze  # seconds of imports: after the checks
 
-        tables = analyze(db, out, reference=reference)
-    return Reproduction(db_path=db, report=out / "report.md", tables=tables, done=report.done,
-                        failed=report.failed, interrupted=report.interrupted)
+        tables = analyze(db, out, reference=reference, figures=figures)
+    return db, report, tables
